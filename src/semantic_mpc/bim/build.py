@@ -20,12 +20,14 @@ __all__ = ["build_graph"]
 
 
 def build_graph(*, ifc: str | Path | None = None, spec: str | Path | None = None,
-                base: str | None = None,
+                base: str | None = None, zone_name: str | None = None,
                 progress: Callable[[int, int], None] | None = None) -> rdflib.Graph:
     """Merge the IFC graph (:func:`ifc_to_graph`) and a spec into one graph.
 
     ``spec`` is a TOML file or a Turtle file (``.ttl``, merged as is). ``base`` is the namespace
-    of instance IRIs (IFC nodes and spec nodes). Raises :class:`ConfigError` for spec errors
+    of instance IRIs (IFC nodes and spec nodes). ``zone_name`` replaces the TOML spec's
+    ``[zone] name`` (a generated BESTEST IFC's one zone, so that one spec serves every case).
+    Raises :class:`ConfigError` for spec errors
     (file and key) and :class:`GraphError` when neither input is given.
     """
     if ifc is None and spec is None:
@@ -49,6 +51,8 @@ def build_graph(*, ifc: str | Path | None = None, spec: str | Path | None = None
             graph += parse_rdf(path)
         else:
             data = read_spec(path)
+            if zone_name is not None:
+                data = {**data, "zone": {**data.get("zone", {}), "name": zone_name}}
             graph += spec_to_graph(data, file=str(path), ifc=ifc_graph, base=ifc_base)
     if ifc_base:
         graph.bind("", rdflib.Namespace(ifc_base), override=True)

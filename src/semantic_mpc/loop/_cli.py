@@ -1,4 +1,5 @@
-"""``semantic-mpc run``, ``demo`` and ``reproduce``: thin shells over ``loop.orchestrate``."""
+"""``semantic-mpc run``, ``demo``, ``reproduce``, ``sweep`` and ``evaluate``: thin shells over
+``loop.orchestrate`` and ``loop.evaluate``."""
 
 from __future__ import annotations
 
@@ -39,6 +40,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the KPI summary as JSON")
     p.set_defaults(func=_cmd_reproduce)
 
+    p = sub.add_parser("evaluate", help="the controllers on cases not used for tuning (Denver "
+                                        "July TOU and Stuttgart January, Cases 600 and 900, "
+                                        "noisy sensor) against the reproduce month")
+    p.add_argument("--shared", required=True, type=Path, help="the shared data folder")
+    p.add_argument("--out", type=Path, default=Path("out/evaluate"),
+                   help="output folder (default: out/evaluate)")
+    p.add_argument("--cases", help="comma-separated subset of the cases (default: all)")
+    p.add_argument("--controllers", help="comma-separated subset of the controllers (the "
+                                         "baseline is always run)")
+    p.add_argument("--days", type=float, help="shorten every case to N days from its start")
+    p.add_argument("--workers", type=int, help="parallel processes per case")
+    p.add_argument("--report", action="store_true", help="also write each case's HTML report")
+    p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("sweep", help="the paper's case with one controller option varied "
                                      "(e.g. back_off 0,0.5,1)")
@@ -206,3 +221,39 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     return _execute(reproduce_experiment(args.shared), args,
                     config=EXAMPLES_DIR / "reproduce.toml", shared=args.shared)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from semantic_mpc.loop.evaluate import CASES, evaluate
+
+    def split(text: str | None) -> list[str] | None:
+        return [x.strip() for x in text.split(",") if x.strip()] if text else None
+
+    progress, finish = _progress(enabled=not args.json)
+    try:
+        ev = evaluate(args.shared, args.out, cases=split(args.cases), days=args.days,
+                      controllers=split(args.controllers), workers=args.workers,
+                      report=args.report, progress=progress)
+    finally:
+        finish()
+    if args.json:
+        print(json.dumps(ev.to_dict()))
+    else:
+        from semantic_mpc.loop.kpi import kpi_table
+
+        for name, c in ev.cases.items():
+            print(f"## {name}: {next(x.description for x in CASES if x.name == name)}")
+            print()
+            runs = c.experiment.runs if c.experiment is not None else {}
+            k = {n: r.kpis for n, r in runs.items() if r.kpis is not None}
+            print(kpi_table(k, currency=c.currency) if k else c.message)
+            print()
+        print(ev.markdown())
+        print()
+        print(f"evaluation: {ev.json_path} ({ev.wall_s:.0f} s)")
+    if not ev.success:
+        import sys
+
+        print(f"semantic-mpc: error: {ev.message}", file=sys.stderr)
+        return 1
+    return 0

@@ -50,6 +50,8 @@ class ExperimentResult:
     report_path: Path | None = None
     kpi_json: Path | None = None
     kpi_markdown: str = ""
+    #: the currency of the costs (the graph tariff's, else EUR: :func:`tariff_currency`)
+    currency: str = "EUR"
 
 
 def store_url_for(url: str, controller: str) -> str:
@@ -272,7 +274,7 @@ def run_experiment(
         success=ok and complete,
         message="; ".join(failed) if failed else f"{len(runs)} controllers run",
         runs=runs, summary=summary, out=out, wall_s=wall, report_path=report_path,
-        kpi_json=kpi_json, kpi_markdown=table)
+        kpi_json=kpi_json, kpi_markdown=table, currency=currency)
 
 
 _JSON_KEYS = ("cost_eur", "energy_kwh", "tdis_kh", "tdis_occupied_kh", "max_violation_k",
