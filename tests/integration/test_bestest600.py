@@ -98,3 +98,23 @@ def test_forecast_from_the_generated_graph(bestest_ttl: Path) -> None:
     assert df["solar"].max() <= 2 * 0.789 * 6.0 * 1100.0 and df["solar"].max() > 500
     assert np.all(df["solar"].to_numpy() >= 0)
     assert df.index[0] == pd.Timestamp("2018-07-02T06:00Z")
+
+
+def test_generated_case_900_takes_the_600_spec_on_its_own_zone(tmp_path: Path) -> None:
+    """``[building] generate = {case = "900"}`` with the Case 600 spec: the spec is applied to
+    the generated IFC's one zone, and the heavyweight zone's θ0 differs from Case 600's."""
+    from semantic_mpc.integration.building import load_building_graph
+
+    with open_graph_store("oxigraph::memory:") as store:
+        ifc = load_building_graph(store, generate={"case": "900", "site": "denver"},
+                                  spec=EXAMPLES / "bestest600" / "spec.toml", workdir=tmp_path)
+        assert ifc == tmp_path / "bestest900_denver.ifc"
+        s900 = controller_setup(store, "BESTEST_case900", capacity_mode="effective")
+    with open_graph_store("oxigraph::memory:") as store:
+        load_building_graph(store, generate={"case": "600", "site": "denver"},
+                            spec=EXAMPLES / "bestest600" / "spec.toml", workdir=tmp_path)
+        s600 = controller_setup(store, "BESTEST_case600", capacity_mode="effective")
+    assert s900.zone != s600.zone and "case-900" in s900.zone  # the zone node's IRI
+    assert [a.q_max for a in s900.actuators] == [a.q_max for a in s600.actuators]
+    assert s900.sensors == s600.sensors
+    assert s900.theta0.c_z > 2 * s600.theta0.c_z  # concrete floor and block walls
