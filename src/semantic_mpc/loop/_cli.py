@@ -224,7 +224,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from semantic_mpc.loop.evaluate import CASES, evaluate
+    from semantic_mpc.loop.evaluate import evaluate
 
     def split(text: str | None) -> list[str] | None:
         return [x.strip() for x in text.split(",") if x.strip()] if text else None
@@ -239,15 +239,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(ev.to_dict()))
     else:
-        from semantic_mpc.loop.kpi import kpi_table
-
-        for name, c in ev.cases.items():
-            print(f"## {name}: {next(x.description for x in CASES if x.name == name)}")
-            print()
-            runs = c.experiment.runs if c.experiment is not None else {}
-            k = {n: r.kpis for n, r in runs.items() if r.kpis is not None}
-            print(kpi_table(k, currency=c.currency) if k else c.message)
-            print()
         print(ev.markdown())
         print()
         print(f"evaluation: {ev.json_path} ({ev.wall_s:.0f} s)")

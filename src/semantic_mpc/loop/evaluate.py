@@ -61,6 +61,7 @@ __all__ = [
     "EvaluationResult",
     "case_experiment",
     "case_table",
+    "kpis_table",
     "check_row",
     "check_shared",
     "controller_kpis",
@@ -374,8 +375,10 @@ class EvaluationResult:
             "table": self.rows(), "summary": self.summary()})
 
     def markdown(self) -> str:
-        """The per-case table and the in-sample vs out-of-sample summary (Markdown)."""
-        return "\n\n".join([case_table(self.rows()), summary_table(self.summary())])
+        """Each case's KPIs, the per-case checks and the in-sample vs out-of-sample summary
+        (Markdown)."""
+        return "\n\n".join([kpis_table(self.cases), case_table(self.rows()),
+                             summary_table(self.summary())])
 
 
 def _fmt(v: Any, spec: str) -> str:
@@ -389,6 +392,36 @@ def _verdict(row: dict[str, Any]) -> str:
         return "baseline"
     failed = [k for k, c in row["checks"].items() if not c["pass"]]
     return "pass" if not failed else "fail (" + ", ".join(failed) + ")"
+
+
+def kpis_table(cases: dict[str, CaseResult]) -> str:
+    """Markdown: each case's KPIs per controller (the command-quality KPIs where the loop
+    computes them)."""
+    extra = list(dict.fromkeys(k for c in cases.values() for r in c.controllers.values()
+                               for k in r if "switch" in k or "simultaneous" in k))
+    lines = ["| case | controller | cost | energy kWh | occ. discomfort K·h | discomfort K·h | "
+             "worst K | SI share | fallback steps | " + "".join(f"{k} | " for k in extra)
+             + "wall s |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(extra) + "---:|"]
+    for name, c in cases.items():
+        if not c.controllers:
+            lines.append(f"| {name} | {c.status}: {c.message} |")
+        for ctrl, r in c.controllers.items():
+            cost = _fmt(r.get("cost"), "{:.2f}")
+            cells = [f"{cost} {c.currency}" if cost != "-" else cost,
+                     _fmt(r.get("energy_kwh"), "{:.1f}"), _fmt(r.get("tdis_occupied_kh"), "{:.2f}"),
+                     _fmt(r.get("tdis_kh"), "{:.2f}"), _fmt(r.get("max_violation_k"), "{:.2f}"),
+                     _fmt(r.get("si_share"), "{:.1%}"), _fmt(r.get("fallback_steps"), "{:d}")]
+            for k in extra:
+                v = r.get(k)
+                if isinstance(v, dict):
+                    v = " / ".join(_fmt(x, "{:.1f}") for x in v.values())
+                elif isinstance(v, list | tuple):
+                    v = " / ".join(_fmt(x, "{:.1f}") for x in v)
+                cells.append(v if isinstance(v, str) else _fmt(v, "{:g}"))
+            cells.append(_fmt(r.get("wall_s"), "{:.1f}"))
+            lines.append(f"| {name} | {ctrl} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def case_table(rows: list[dict[str, Any]]) -> str:
