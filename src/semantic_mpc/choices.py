@@ -36,8 +36,8 @@ SI_MODES: tuple[str, ...] = ("event", "event-relative", "every_step", "periodic"
 #: what the identification fits: one-step or multi-step (simulation over N_c) errors
 SI_OBJECTIVES: tuple[str, ...] = ("one-step", "multi-step")
 #: the MPC's tightening of the comfort band: none (the paper), a fixed margin per side [K], or a
-#: quantile of the recent one-step prediction errors
-BACKOFF_MODES: tuple[str, ...] = ("none", "fixed", "quantile")
+#: quantile of the recent one-step prediction errors, or per horizon step of the k-step errors
+BACKOFF_MODES: tuple[str, ...] = ("none", "fixed", "quantile", "horizon")
 #: rule-based baselines: unoccupied-off (the paper) or set-back with optimal start
 RBC_MODES: tuple[str, ...] = ("paper", "setback")
 #: forecasts the MPC sees: the actual values or seeded noisy forecasts

@@ -49,9 +49,11 @@ import numpy as np
 from semantic_mpc.choices import BACKOFF_MODES
 from semantic_mpc.control.rc_model import ThetaLike, as_theta_array, discretise
 from semantic_mpc.control.setup import ControllerSetup
+from semantic_mpc.control.statespace import LinearModel, rc1_model
 from semantic_mpc.errors import SolverError, ValidationError
 
-__all__ = ["BACKOFF_MODES", "EconomicMPC", "MPCOptions", "MPCResult", "PLAUSIBLE", "new_highs"]
+__all__ = ["BACKOFF_MODES", "EconomicMPC", "HorizonErrors", "MPCOptions", "MPCResult",
+           "PLAUSIBLE", "net_opposing", "new_highs"]
 
 log = logging.getLogger(__name__)
 
@@ -104,10 +106,18 @@ class MPCOptions:
         the upper by ``backoff_upper`` [K], each defaulting to ``backoff``) or
         'quantile' (tighten by the ``quantile`` of the absolute one-step prediction errors
         recorded with :meth:`EconomicMPC.record_error` over the last ``window`` steps, capped at
-        ``backoff_max`` [K]).
+        ``backoff_max`` [K]) or 'horizon' (each bound at each horizon step i by the
+        ``quantile`` of the model's recent (i+1)-step errors on its side, recorded in
+        :attr:`EconomicMPC.horizon_errors` -- :class:`HorizonErrors`; the fixed margins are
+        the prior until ``min_count`` errors exist, capped at ``backoff_max``).
     penalty_lower, penalty_upper: slack penalties mu [EUR per K and hour]; None = from setup.
     horizon: N_c in steps; None = ``setup.n_c``.
     time_limit: HiGHS time limit per solve [s].
+    move_penalty: EUR per kW of change in an actuator's purchased power between steps
+        (:class:`EconomicMPC`; 0 = no move suppression).
+    net_opposing: cancel simultaneous heating and cooling in the plan (:func:`net_opposing`).
+    min_count: 'horizon' back-off: errors a horizon step needs before its own quantile
+        replaces the prior (``backoff_lower`` / ``backoff_upper``).
     shift_basis: also shift the previous basis by one step before the warm start (fewer
         simplex iterations, but the Python-side basis copy costs more than it saves at N_c=96).
     """
@@ -123,6 +133,9 @@ class MPCOptions:
     penalty_upper: float | None = None
     horizon: int | None = None
     time_limit: float = 10.0
+    move_penalty: float = 0.0
+    net_opposing: bool = True
+    min_count: int = 36
     shift_basis: bool = False
 
     def __post_init__(self) -> None:
@@ -149,6 +162,12 @@ class MPCOptions:
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
             raise SolverError(f"MPCOptions.horizon: expected a positive number of steps, got "
                               f"{self.horizon!r}")
+        if not (math.isfinite(self.move_penalty) and self.move_penalty >= 0):
+            raise ValidationError(f"MPCOptions.move_penalty: expected a non-negative penalty in "
+                                  f"EUR/kW, got {self.move_penalty!r}")
+        if self.min_count < 1:
+            raise ValidationError(f"MPCOptions.min_count: expected >= 1, got "
+                                  f"{self.min_count!r}")
         if not self.time_limit > 0:
             raise ValidationError(f"MPCOptions.time_limit: expected > 0 s, got "
                                   f"{self.time_limit!r}")
@@ -166,11 +185,12 @@ class MPCOptions:
                 return cls(backoff_mode="none", **kwargs)
             if mode == "fixed":
                 return cls(backoff_mode="fixed", backoff=float(value), **kwargs)
-            if mode == "quantile":
-                return cls(backoff_mode="quantile", quantile=float(value or 0.9), **kwargs)
+            if mode in ("quantile", "horizon"):
+                return cls(backoff_mode=mode, quantile=float(value or 0.9), **kwargs)
         except ValueError as exc:
             raise ValidationError(f"backoff: cannot read {spec!r}: {exc}") from exc
-        raise ValidationError(f"backoff: expected 'none', 'fixed:K' or 'quantile:q', got {spec!r}")
+        raise ValidationError(f"backoff: expected 'none', 'fixed:K', 'quantile:q' or "
+                              f"'horizon:q', got {spec!r}")
 
 
 @dataclass(kw_only=True)
@@ -200,6 +220,7 @@ class MPCResult:
     solve_time: float = 0.0
     total_time: float = 0.0
     iterations: int = 0
+    x_pred: np.ndarray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -223,8 +244,150 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     return arr
 
 
+class HorizonErrors:
+    """The model's recent k-step prediction errors, k = 1..N, for the 'horizon' back-off.
+
+    Each step the caller gives the measured output, the commands' delivered heat and the
+    actual disturbance increment of the step just ended, and the state estimate now
+    (:meth:`update`). Every open prediction (one started at each of the last N steps from that
+    step's state estimate) is advanced by the *model* with the *actual* inputs, so its error
+    against the measurement is the model's own k-step error, not the plan's (later moves of a
+    receding-horizon plan change) nor the forecast's. The last ``window`` errors of each k are
+    kept; :meth:`margins` turns them into per-step tightenings.
+    """
+
+    def __init__(self, n: int, *, window: int = 288) -> None:
+        self.n = int(n)
+        self.window = int(window)
+        self._buf = np.full((self.n, self.window), np.nan)
+        self._pos = np.zeros(self.n, dtype=int)
+        self._count = np.zeros(self.n, dtype=int)
+        self._sims: np.ndarray | None = None  # (n, nx) open predictions
+        self._ages = np.full(self.n, -1, dtype=int)
+        self._slot = 0
+
+    def update(self, *, a: np.ndarray, b: np.ndarray, c: np.ndarray, q: np.ndarray | None,
+               w: np.ndarray | None, y: float, x_now: np.ndarray) -> None:
+        """Advance the open predictions over the step just ended (``q`` (m,) delivered heat
+        [W] per actuator, ``w`` (nx,) the actual disturbance increment; None = no step yet),
+        record their errors against ``y`` (NaN = a bad reading: nothing recorded) and open a
+        new prediction from ``x_now``."""
+        x_now = np.asarray(x_now, dtype=float).reshape(-1)
+        if self._sims is None or self._sims.shape[1] != x_now.size:
+            self._sims = np.zeros((self.n, x_now.size))
+            self._ages[:] = -1
+        open_ = self._ages >= 0
+        if q is not None and w is not None and open_.any():
+            inc = b @ np.asarray(q, dtype=float) + np.asarray(w, dtype=float)
+            sims = self._sims[open_] @ a.T + inc[None, :]
+            self._sims[open_] = sims
+            self._ages[open_] += 1
+            if math.isfinite(y):
+                err = y - sims @ c[0]
+                ok = np.isfinite(err)
+                k = self._ages[open_][ok] - 1
+                pos = self._pos[k]
+                self._buf[k, pos] = err[ok]
+                self._pos[k] = (pos + 1) % self.window
+                self._count[k] += 1
+            self._ages[self._ages >= self.n] = -1
+        elif q is None or w is None:
+            self._ages[:] = -1
+        self._sims[self._slot] = x_now
+        self._ages[self._slot] = 0
+        self._slot = (self._slot + 1) % self.n
+
+    def margins(self, quantile: float, *, cap: float, prior: tuple[float, float]
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) tightening [K] per horizon step: the ``quantile`` of the errors
+        that would push the zone below (predicted minus measured) / above (measured minus
+        predicted) the band, at least 0, non-decreasing along the horizon, capped at ``cap``;
+        ``prior`` where fewer than :attr:`min_count` errors exist."""
+        lo = np.full(self.n, float(prior[0]))
+        hi = np.full(self.n, float(prior[1]))
+        have = self._count >= self.min_count
+        if have.any():
+            full = self._count >= self.window
+            if full.all():
+                qs = np.quantile(self._buf, [1.0 - quantile, quantile], axis=1)
+            else:
+                qs = np.nanquantile(self._buf, [1.0 - quantile, quantile], axis=1)
+            lo[have] = np.maximum(-qs[0][have], 0.0)
+            hi[have] = np.maximum(qs[1][have], 0.0)
+        lo = np.minimum(np.maximum.accumulate(lo), cap)
+        hi = np.minimum(np.maximum.accumulate(hi), cap)
+        return lo, hi
+
+    min_count = 36
+
+    def state(self) -> dict[str, Any]:
+        return {"buf": [[None if not math.isfinite(v) else float(v) for v in row]
+                        for row in self._buf],
+                "pos": self._pos.tolist(), "count": self._count.tolist(),
+                "sims": None if self._sims is None else self._sims.tolist(),
+                "ages": self._ages.tolist(), "slot": self._slot}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        self._buf = np.array([[math.nan if v is None else v for v in row]
+                              for row in state["buf"]], dtype=float).reshape(self.n,
+                                                                             self.window)
+        self._pos = np.asarray(state["pos"], dtype=int)
+        self._count = np.asarray(state["count"], dtype=int)
+        self._sims = None if state["sims"] is None else np.asarray(state["sims"], dtype=float)
+        self._ages = np.asarray(state["ages"], dtype=int)
+        self._slot = int(state["slot"])
+
+
+def _band(name: str, value: Any, n: int, ny: int) -> np.ndarray:
+    """A comfort bound as (N_c, ny)."""
+    arr = np.asarray(value, dtype=float)
+    if ny == 1 or arr.ndim < 2:
+        col = _vector(name, arr.reshape(-1) if arr.size != 1 else arr, n)
+        return np.repeat(col[:, None], ny, axis=1)
+    if arr.shape != (n, ny):
+        raise ValidationError(f"{name}: expected shape ({n}, {ny}) for {ny} outputs, got "
+                              f"{arr.shape}")
+    return np.column_stack([_vector(f"{name}[:, {o}]", arr[:, o], n) for o in range(ny)])
+
+
+def net_opposing(u: np.ndarray, gain: np.ndarray) -> np.ndarray:
+    """Commands (N, m) with no step in which heating (gain > 0) and cooling (gain < 0) are both
+    on: where both are, the smaller delivered heat is cancelled against the larger, so the net
+    delivered heat ``u @ gain`` -- and so the predicted temperatures -- stay the same while the
+    purchased energy falls (the LP may plan both at once only when a price is negative, or at a
+    tie). Heaters (or coolers) keep their shares of the net."""
+    heat = gain > 0
+    cool = gain < 0
+    if not heat.any() or not cool.any():
+        return u
+    q_h = u[:, heat] @ gain[heat]
+    q_c = u[:, cool] @ gain[cool]  # <= 0
+    both = (q_h > 0) & (q_c < 0)
+    if not both.any():
+        return u
+    out = u.copy()
+    net = q_h + q_c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_h = np.where(both & (net > 0), net / q_h, np.where(both, 0.0, 1.0))
+        f_c = np.where(both & (net < 0), net / q_c, np.where(both, 0.0, 1.0))
+    out[:, heat] *= f_h[:, None]
+    out[:, cool] *= f_c[:, None]
+    return out
+
+
 class EconomicMPC:
     """The economic MPC of one zone, built once and updated in place.
+
+    ``model`` (a :class:`~semantic_mpc.control.statespace.LinearModel`) generalises the 1R1C:
+    its states ``x[i+1]`` are the LP's state columns (``nx`` per step), its outputs ``y = c x``
+    carry the comfort band and its slacks (``ny`` per step). Without ``model`` it is the
+    paper's 1R1C of θ, and :meth:`set_theta` updates it.
+
+    Move suppression (``MPCOptions.move_penalty`` [EUR per kW of change in an actuator's
+    purchased power], 0 = off): ``u[i,j] - u[i-1,j] = dp[i,j] - dn[i,j]``, ``dp, dn >= 0``,
+    with ``move_penalty * p_max_j / 1000 * (dp + dn)`` in the objective (still an LP);
+    ``u[-1]`` is the command in force (``u_prev`` of :meth:`solve`; without it the first move
+    is free).
 
     >>> mpc = EconomicMPC(setup)                       # doctest: +SKIP
     >>> res = mpc.solve(t_zone0=22.0, t_amb=..., solar=..., q_int=..., price=...,
@@ -233,10 +396,12 @@ class EconomicMPC:
 
     def __init__(self, setup: ControllerSetup, *, options: MPCOptions | None = None,
                  theta: ThetaLike | None = None,
-                 backoff: str | float | None = None) -> None:
+                 backoff: str | float | None = None,
+                 model: LinearModel | None = None) -> None:
         """``options`` (default :class:`MPCOptions`); ``theta`` the initial θ (default
         ``setup.theta0``); ``backoff`` a shortcut spec (``"fixed:1.0"``, ``"quantile:0.9"``,
-        a number in K) that overrides ``options.backoff_mode``."""
+        a number in K) that overrides ``options.backoff_mode``; ``model`` a linear model in
+        place of the 1R1C of θ (its ``b`` has one column per actuator of the setup)."""
         if not isinstance(setup, ControllerSetup):
             raise SolverError(f"setup: expected a ControllerSetup, got {type(setup).__name__}")
         setup.validate()
@@ -263,64 +428,125 @@ class EconomicMPC:
                  else setup.penalty_upper)
         self.mu = (float(mu_lo), float(mu_hi))
         self._errors: deque[float] = deque(maxlen=self.options.window)
+        self.horizon_errors = HorizonErrors(self.n, window=self.options.window)
+        self.horizon_errors.min_count = self.options.min_count
         self._restored_basis: tuple[list[int], list[int]] | None = None  # set by restore()
         self.theta = as_theta_array(theta if theta is not None else setup.theta0, name="theta")
+        self._rc1 = model is None
+        self.model = rc1_model(self.theta, self.dt, self.m) if model is None else model
+        if self.model.m != self.m:
+            raise SolverError(f"model: b has {self.model.m} actuator columns, the setup has "
+                              f"{self.m} actuators")
+        self.nx, self.ny = self.model.nx, self.model.ny
         self._build()
         self.n_solves = 0
 
     # -- layout ----------------------------------------------------------------------------
     def _cols(self) -> tuple[int, int, int, int]:
-        n, m = self.n, self.m
-        return 0, n * m, n * m + n, n * m + 2 * n  # u, T, s_lo, s_hi offsets
+        n, m, nx, ny = self.n, self.m, self.nx, self.ny
+        cx = n * m
+        cl = cx + n * nx
+        ch = cl + n * ny
+        return 0, cx, cl, ch  # u, x, s_lo, s_hi offsets (dp, dn follow s_hi when on)
+
+    @property
+    def _moves(self) -> bool:
+        return self.options.move_penalty > 0
+
+    def _coeffs(self, model: LinearModel) -> dict[tuple[int, int], float]:
+        """The model-dependent matrix entries {(row, col): value}: -b gain (u) and -a (x)."""
+        n, m, nx = self.n, self.m, self.nx
+        _, cx, _, _ = self._cols()
+        out: dict[tuple[int, int], float] = {}
+        bg = model.b * self.gain[None, :]
+        for i in range(n):
+            for r in range(nx):
+                for j in range(m):
+                    if bg[r, j] != 0.0:
+                        out[(i * nx + r, i * m + j)] = -bg[r, j]
+                if i + 1 < n:
+                    for r2 in range(nx):
+                        if model.a[r2, r] != 0.0:
+                            out[((i + 1) * nx + r2, cx + i * nx + r)] = -model.a[r2, r]
+        return out
 
     def _build(self) -> None:
         import highspy
 
-        n, m = self.n, self.m
-        cu, ct, cl, ch = self._cols()
-        ncol = n * m + 3 * n
-        nrow = 3 * n
-        d = discretise(self.theta, self.dt)
+        n, m, nx, ny = self.n, self.m, self.nx, self.ny
+        cu, cx, cl, ch = self._cols()
+        moves = self._moves
+        nmov = n * m if moves else 0
+        ncol = ch + n * ny + 2 * nmov
+        r_lo, r_hi, r_mv = n * nx, n * nx + n * ny, n * nx + 2 * n * ny
+        nrow = r_mv + nmov
+        model = self.model
+        coeffs = self._coeffs(model)
+        bg = model.b * self.gain[None, :]
         # column-wise sparse matrix
         starts, index, value = [0], [], []
-        for i in range(n):  # u[i, j]: appears in dynamics row i
+        for i in range(n):  # u[i, j]: dynamics rows of step i, move rows i and i+1
             for j in range(m):
-                index.append(i)
-                value.append(-d.b * self.gain[j])
+                for r in range(nx):
+                    if bg[r, j] != 0.0:
+                        index.append(i * nx + r)
+                        value.append(-bg[r, j])
+                if moves:
+                    index.append(r_mv + i * m + j)
+                    value.append(1.0)
+                    if i + 1 < n:
+                        index.append(r_mv + (i + 1) * m + j)
+                        value.append(-1.0)
                 starts.append(len(index))
-        for i in range(n):  # T[i+1]: dynamics rows i (+1) and i+1 (-a), comfort rows
-            index += [i]
-            value += [1.0]
-            if i + 1 < n:
-                index.append(i + 1)
-                value.append(-d.a)
-            index += [n + i, 2 * n + i]
-            value += [1.0, 1.0]
-            starts.append(len(index))
-        for i in range(n):  # s_lo
-            index.append(n + i)
+        for i in range(n):  # x[i+1, r]: dynamics rows i (+1) and i+1 (-a), comfort rows
+            for r in range(nx):
+                index.append(i * nx + r)
+                value.append(1.0)
+                if i + 1 < n:
+                    for r2 in range(nx):
+                        if model.a[r2, r] != 0.0:
+                            index.append((i + 1) * nx + r2)
+                            value.append(-model.a[r2, r])
+                for lo_hi in (r_lo, r_hi):
+                    for o in range(ny):
+                        if model.c[o, r] != 0.0:
+                            index.append(lo_hi + i * ny + o)
+                            value.append(float(model.c[o, r]))
+                starts.append(len(index))
+        for i in range(n * ny):  # s_lo
+            index.append(r_lo + i)
             value.append(1.0)
             starts.append(len(index))
-        for i in range(n):  # s_hi
-            index.append(2 * n + i)
+        for i in range(n * ny):  # s_hi
+            index.append(r_hi + i)
             value.append(-1.0)
             starts.append(len(index))
+        for sign in (-1.0, 1.0):  # dp, dn of the move rows
+            for i in range(nmov):
+                index.append(r_mv + i)
+                value.append(sign)
+                starts.append(len(index))
         inf = highspy.kHighsInf
         lp = highspy.HighsLp()
         lp.num_col_ = ncol
         lp.num_row_ = nrow
         cost = np.zeros(ncol)
         cost[cl:ch] = self.mu[0] * self.dt / 3600.0
-        cost[ch:] = self.mu[1] * self.dt / 3600.0
+        cost[ch:ch + n * ny] = self.mu[1] * self.dt / 3600.0
+        if moves:
+            w = self.options.move_penalty * np.tile(self.p_max / 1000.0, n)
+            cost[ch + n * ny:] = np.concatenate([w, w])
         lower = np.zeros(ncol)
         upper = np.full(ncol, inf)
-        upper[cu:ct] = 1.0
-        lower[ct:cl] = -inf
+        upper[cu:cx] = 1.0
+        lower[cx:cl] = -inf
         lp.col_cost_ = cost
         lp.col_lower_ = lower
         lp.col_upper_ = upper
-        lp.row_lower_ = np.concatenate([np.zeros(n), np.full(n, -inf), np.full(n, -inf)])
-        lp.row_upper_ = np.concatenate([np.zeros(n), np.full(n, inf), np.full(n, inf)])
+        lp.row_lower_ = np.concatenate([np.zeros(n * nx), np.full(2 * n * ny, -inf),
+                                        np.zeros(nmov)])
+        lp.row_upper_ = np.concatenate([np.zeros(n * nx), np.full(2 * n * ny, inf),
+                                        np.zeros(nmov)])
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
         lp.a_matrix_.start_ = np.asarray(starts, dtype=np.int32)
         lp.a_matrix_.index_ = np.asarray(index, dtype=np.int32)
@@ -336,8 +562,11 @@ class EconomicMPC:
         self._h = h
         self._inf = inf
         self._kopt = highspy.HighsModelStatus.kOptimal
-        self._disc = d
-        self._u_cols = np.arange(cu, ct, dtype=np.int32)
+        self._coef: dict[tuple[int, int], float] | None = coeffs
+        self._disc = discretise(self.theta, self.dt)
+        self._u_cols = np.arange(cu, cx, dtype=np.int32)
+        self._nrow = nrow
+        self._r_mv = r_mv
         self._all_rows = np.arange(nrow, dtype=np.int32)
         self._row_lo = np.array(lp.row_lower_, dtype=float)
         self._row_hi = np.array(lp.row_upper_, dtype=float)
@@ -346,23 +575,46 @@ class EconomicMPC:
 
     # -- in-place updates --------------------------------------------------------------------
     def set_theta(self, theta: ThetaLike) -> None:
-        """Change the model parameters: updates the dynamics coefficients in place."""
+        """Change the 1R1C parameters: updates the dynamics coefficients in place."""
         th = as_theta_array(theta, name="theta")
         if np.array_equal(th, self.theta):
             return
+        if not self._rc1:
+            raise SolverError("set_theta: this MPC runs a general linear model; use set_model")
         d = discretise(th, self.dt)
         h = self._h
         n, m = self.n, self.m
-        _, ct, _, _ = self._cols()
+        _, cx, _, _ = self._cols()
         if d.b != self._disc.b:
             for i in range(n):
                 for j in range(m):
                     h.changeCoeff(i, i * m + j, -d.b * self.gain[j])
         if d.a != self._disc.a:
             for i in range(1, n):
-                h.changeCoeff(i, ct + i - 1, -d.a)
+                h.changeCoeff(i, cx + i - 1, -d.a)
         self.theta = th
         self._disc = d
+        self.model = rc1_model(th, self.dt, self.m)
+        self._coef = None  # recomputed by set_model when needed
+
+    def set_model(self, model: LinearModel) -> None:
+        """Change the linear model (same state, output and actuator sizes) in place."""
+        if (model.nx, model.ny, model.m) != (self.nx, self.ny, self.m):
+            raise SolverError(f"set_model: expected (nx, ny, m) = {(self.nx, self.ny, self.m)}, "
+                              f"got {(model.nx, model.ny, model.m)}")
+        if not np.array_equal(model.c, self.model.c):
+            raise SolverError("set_model: the output matrix c cannot change in place")
+        new = self._coeffs(model)
+        h = self._h
+        old = self._coef if self._coef is not None else self._coeffs(self.model)
+        for key, v in new.items():
+            if old.get(key) != v:
+                h.changeCoeff(key[0], key[1], v)
+        for key in old.keys() - new.keys():
+            h.changeCoeff(key[0], key[1], 0.0)
+        self._coef = new
+        self.model = model
+        self._rc1 = False  # the model no longer follows θ
 
     def record_error(self, error: float) -> None:
         """Record a one-step prediction error [K] for the 'quantile' back-off."""
@@ -370,7 +622,8 @@ class EconomicMPC:
             self._errors.append(abs(float(error)))
 
     def current_backoff(self) -> tuple[float, float]:
-        """The margins [K] the next solve tightens the (lower, upper) comfort bounds by."""
+        """The margins [K] the next solve tightens the (lower, upper) comfort bounds by at the
+        end of its first step (:meth:`backoff_profile` has every step's)."""
         o = self.options
         if o.backoff_mode == "fixed":
             return (o.backoff if o.backoff_lower is None else o.backoff_lower,
@@ -381,19 +634,38 @@ class EconomicMPC:
             b = float(min(np.quantile(np.fromiter(self._errors, float), o.quantile),
                           o.backoff_max))
             return b, b
+        if o.backoff_mode == "horizon":
+            lo, hi = self.backoff_profile()
+            return float(lo[0]), float(hi[0])
         return 0.0, 0.0
+
+    def backoff_profile(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (lower, upper) tightening [K] of the band at the end of each horizon step."""
+        o = self.options
+        if o.backoff_mode == "horizon":
+            prior = (o.backoff if o.backoff_lower is None else o.backoff_lower,
+                     o.backoff if o.backoff_upper is None else o.backoff_upper)
+            return self.horizon_errors.margins(o.quantile, cap=o.backoff_max, prior=prior)
+        lo, hi = self.current_backoff()
+        return np.full(self.n, lo), np.full(self.n, hi)
 
     # -- checkpoint --------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
-        """Everything a restored MPC needs to solve exactly as this one: θ, the recorded
-        errors of the quantile back-off and the warm-start basis (JSON-serialisable)."""
+        """Everything a restored MPC needs to solve exactly as this one: θ (or the model), the
+        recorded errors of the back-off and the warm-start basis (JSON-serialisable)."""
         basis = self._restored_basis
         if basis is None and self._has_basis:  # read from HiGHS only here, not every solve
             b = self._h.getBasis()
             basis = ([int(s) for s in b.col_status], [int(s) for s in b.row_status])
-        return {"theta": [float(x) for x in self.theta], "errors": list(self._errors),
-                "basis": None if basis is None else [list(basis[0]), list(basis[1])],
-                "n_solves": self.n_solves}
+        out = {"theta": [float(x) for x in self.theta], "errors": list(self._errors),
+               "basis": None if basis is None else [list(basis[0]), list(basis[1])],
+               "n_solves": self.n_solves, "horizon_errors": self.horizon_errors.state()}
+        if not self._rc1:
+            out["model"] = {"a": self.model.a.tolist(), "b": self.model.b.tolist(),
+                            "c": self.model.c.tolist(),
+                            "e": None if self.model.e is None else self.model.e.tolist(),
+                            "names": list(self.model.names)}
+        return out
 
     def restore(self, state: dict[str, Any]) -> None:
         """Restore a :meth:`state` (on an MPC built from the same setup and options).
@@ -403,9 +675,19 @@ class EconomicMPC:
         so a run that restores its own state at every checkpoint and a run resumed from one of
         those checkpoints solve bit-identically from there on."""
         self.theta = as_theta_array(state["theta"], name="theta")
+        if self._rc1:
+            self.model = rc1_model(self.theta, self.dt, self.m)
+        elif state.get("model") is not None:
+            mdl = state["model"]
+            self.model = LinearModel(a=np.asarray(mdl["a"]), b=np.asarray(mdl["b"]),
+                                     c=np.asarray(mdl["c"]),
+                                     e=None if mdl["e"] is None else np.asarray(mdl["e"]),
+                                     names=tuple(mdl["names"]))
         self._build()
         self._errors.clear()
         self._errors.extend(float(e) for e in state["errors"])
+        if "horizon_errors" in state:
+            self.horizon_errors.restore(state["horizon_errors"])
         b = state.get("basis")
         self._restored_basis = (None if b is None else
                                 ([int(x) for x in b[0]], [int(x) for x in b[1]]))
@@ -425,6 +707,8 @@ class EconomicMPC:
     def _shift_basis(self) -> None:
         """Shift the stored basis one step forward (receding horizon warm start)."""
         h = self._h
+        if self.nx != 1 or self.ny != 1 or self._moves:
+            return  # the shift below knows the 1R1C layout only
         basis = h.getBasis()
         if not basis.valid:
             return
@@ -447,17 +731,22 @@ class EconomicMPC:
     # -- solve -------------------------------------------------------------------------------
     def solve(self, *, t_zone0: float, t_amb: Any, solar: Any, q_int: Any, price: Any,
               t_lower: Any, t_upper: Any, theta: ThetaLike | None = None,
-              warm_start: bool = True) -> MPCResult:
+              warm_start: bool = True, x0: Any = None, w: Any = None,
+              u_prev: Any = None) -> MPCResult:
         """Solve the MPC from the measured ``t_zone0`` [degC].
 
         Forecasts have ``N_c`` values, held over step i: ``t_amb`` [degC], ``solar`` (GHI
         [W/m2] or window-plane gains [W], see rc_model), ``q_int`` [W/m2], ``price``
-        [EUR/kWh]; ``t_lower``/``t_upper`` [degC] bound the state at the end of step i.
+        [EUR/kWh]; ``t_lower``/``t_upper`` [degC] bound the output at the end of step i
+        (shape (N_c,), or (N_c, ny) for several outputs). ``x0`` (nx,) the state at the step
+        start (default ``[t_zone0]``, required when nx > 1); ``w`` (N_c, nx) the disturbance
+        increments (default from the model's ``e`` and the forecasts); ``u_prev`` (m,) the
+        commands in force (the move penalty's reference; None = the first move is free).
         Raises :class:`ValidationError` for non-finite or mis-shaped inputs; a failed solve
         returns ``success=False`` with the reason.
         """
         t_start = _time.perf_counter()
-        n, m = self.n, self.m
+        n, m, nx, ny = self.n, self.m, self.nx, self.ny
         if not (isinstance(t_zone0, int | float | np.floating) and math.isfinite(t_zone0)):
             raise ValidationError(f"t_zone0: expected a finite measured temperature in degC, "
                                   f"got {t_zone0!r}")
@@ -469,24 +758,60 @@ class EconomicMPC:
         solar = _vector("solar", solar, n)
         q_int = _vector("q_int", q_int, n)
         price = _vector("price", price, n)
-        t_lower = _vector("t_lower", t_lower, n)
-        t_upper = _vector("t_upper", t_upper, n)
+        t_lower = _band("t_lower", t_lower, n, ny)
+        t_upper = _band("t_upper", t_upper, n, ny)
         if theta is not None:
             self.set_theta(theta)
-        r_w, _, alpha = self.theta
-        d = self._disc
         h = self._h
-        b_lo, b_hi = self.current_backoff()
-        backoff = max(b_lo, b_hi)
+        b_lo, b_hi = self.backoff_profile()
+        backoff = float(max(b_lo[0], b_hi[0]))
         # row bounds: dynamics right-hand sides and the comfort band
-        rhs = d.b * (t_amb / r_w + q_int * self.area + alpha * solar)
-        rhs[0] += d.a * float(t_zone0)
+        if nx == 1 and x0 is None:
+            x_0 = np.array([float(t_zone0)])
+        elif x0 is None:
+            raise ValidationError(f"x0: a model with {nx} states needs the state at the step "
+                                  f"start")
+        else:
+            x_0 = np.asarray(x0, dtype=float).reshape(-1)
+            if x_0.shape != (nx,) or not np.all(np.isfinite(x_0)):
+                raise ValidationError(f"x0: expected {nx} finite states, got {x0!r}")
+        if w is None and self._rc1:
+            r_w, _, alpha = self.theta
+            d = self._disc
+            rhs = d.b * (t_amb / r_w + q_int * self.area + alpha * solar)
+            rhs[0] += d.a * float(x_0[0])
+        else:
+            if w is None:
+                w_arr = self.model.disturbance(t_amb=t_amb, q_int_w=q_int * self.area,
+                                               solar=solar)
+            else:
+                w_arr = np.asarray(w, dtype=float).reshape(n, nx) if np.size(w) == n * nx \
+                    else np.asarray(w, dtype=float)
+                if w_arr.shape != (n, nx) or not np.all(np.isfinite(w_arr)):
+                    raise ValidationError(f"w: expected ({n}, {nx}) finite disturbance "
+                                          f"increments, got shape {np.shape(w)}")
+            w_arr = w_arr.copy()
+            w_arr[0] += self.model.a @ x_0
+            rhs = w_arr.reshape(-1)
         lo, hi = self._row_lo, self._row_hi
-        lo[:n] = rhs
-        hi[:n] = rhs
-        lo[n:2 * n] = t_lower + b_lo
-        hi[2 * n:] = t_upper - b_hi
-        h.changeRowsBounds(3 * n, self._all_rows, lo, hi)
+        r_lo = n * nx
+        lo[:r_lo] = rhs
+        hi[:r_lo] = rhs
+        lo[r_lo:r_lo + n * ny] = (t_lower + b_lo[:, None]).reshape(-1)
+        hi[r_lo + n * ny:self._r_mv] = (t_upper - b_hi[:, None]).reshape(-1)
+        if self._moves:
+            r = self._r_mv
+            if u_prev is None:
+                lo[r:r + m] = -self._inf
+                hi[r:r + m] = self._inf
+            else:
+                up = np.clip(np.asarray(u_prev, dtype=float).reshape(-1), 0.0, 1.0)
+                if up.shape != (m,) or not np.all(np.isfinite(up)):
+                    raise ValidationError(f"u_prev: expected {m} finite commands, got "
+                                          f"{u_prev!r}")
+                lo[r:r + m] = up
+                hi[r:r + m] = up
+        h.changeRowsBounds(self._nrow, self._all_rows, lo, hi)
         # costs of u
         cu = (price * (self.dt / _J_PER_KWH))[:, None] * self.p_max[None, :]
         self._cost_u = cu.reshape(-1)
@@ -521,20 +846,27 @@ class EconomicMPC:
                                  backoff, solve_time=solve_time)
         self._has_basis = True
         x = np.asarray(h.getSolution().col_value)
-        _, ct, cl, ch = self._cols()
-        u = np.clip(x[:ct].reshape(n, m), 0.0, 1.0)
-        t_pred = np.concatenate([[float(t_zone0)], x[ct:cl]])
+        _, cx, cl, ch = self._cols()
+        u = np.clip(x[:cx].reshape(n, m), 0.0, 1.0)
+        if self.options.net_opposing:
+            u = net_opposing(u, self.gain)
+        xs = np.vstack([x_0[None, :], x[cx:cl].reshape(n, nx)])
+        y = xs @ self.model.c[0]
+        y[0] = float(t_zone0)
         power = u @ self.p_max
         energy = float(power.sum() * self.dt / _J_PER_KWH)
         info = h.getInfo()
+        s_lo = np.maximum(x[cl:ch].reshape(n, ny), 0.0)
+        s_hi = np.maximum(x[ch:ch + n * ny].reshape(n, ny), 0.0)
         return MPCResult(
             status="optimal", success=True, message="optimal",
-            u=u, t_pred=t_pred, slack_lower=np.maximum(x[cl:ch], 0.0),
-            slack_upper=np.maximum(x[ch:], 0.0), cost=float(info.objective_function_value),
-            energy_cost=float(self._cost_u @ x[:ct]), energy=energy, power=power,
+            u=u, t_pred=y, slack_lower=s_lo[:, 0] if ny == 1 else s_lo,
+            slack_upper=s_hi[:, 0] if ny == 1 else s_hi,
+            cost=float(info.objective_function_value),
+            energy_cost=float(self._cost_u @ u.reshape(-1)), energy=energy, power=power,
             q_hvac=u @ self.gain, backoff=backoff, solve_time=solve_time,
             total_time=_time.perf_counter() - t_start,
-            iterations=int(info.simplex_iteration_count))
+            iterations=int(info.simplex_iteration_count), x_pred=xs)
 
     def _failure(self, status: str, message: str, t_start: float, backoff: float,
                  solve_time: float = 0.0) -> MPCResult:
