@@ -161,7 +161,7 @@ def test_back_off_quantile_spec(folder: Path):
     exp = load_experiment(write(folder, MINIMAL + '[controllers.q]\nkind = "mpc"\n'
                                                   'back_off = "quantile:0.9"\n'))
     assert exp.controller("q").options.back_off == "quantile:0.9"
-    with pytest.raises(ConfigError, match=r"controllers\.q\.back_off: expected a margin in K "
-                                          r"or 'quantile:Q'"):
+    with pytest.raises(ConfigError, match=r"controllers\.q\.back_off: expected a margin in K, "
+                                          r"'quantile:Q' or 'horizon:Q'"):
         load_experiment(write(folder, MINIMAL + '[controllers.q]\nkind = "mpc"\n'
                                                 'back_off = "median"\n'))

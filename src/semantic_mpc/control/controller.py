@@ -192,7 +192,8 @@ def _mpc_options(setup: ControllerSetup) -> MPCOptions:
     if mode == "fixed" and setup.back_off_lower == 0.0 and setup.back_off_upper == 0.0:
         mode = "none"
     return MPCOptions(backoff_mode=mode, backoff_lower=setup.back_off_lower,
-                      backoff_upper=setup.back_off_upper, quantile=setup.back_off_quantile)
+                      backoff_upper=setup.back_off_upper, quantile=setup.back_off_quantile,
+                      move_penalty=setup.move_penalty)
 
 
 def _plausible(t_zone: float) -> bool:
@@ -268,6 +269,7 @@ class MPCController:
         self._pos = 0
         self._n_err = 0
         self._last_u: np.ndarray | None = None
+        self._last_now: Disturbance | None = None
         self._pred_next = math.nan
         self._plan: tuple[int, np.ndarray] | None = None  # (step, u (N_c, m)) of the last optimum
         self.n_si = 0
@@ -359,6 +361,7 @@ class MPCController:
             out.pred_1 = self._pred_next
             out.theta = (float(self.theta[0]), float(self.theta[1]), float(self.theta[2]))
             self._last_u = out.u
+            self._last_now = now
             return out
         t_zone = float(chk.value)
         # 1. the one-step error of the previous step (its prediction used the θ in force)
@@ -368,6 +371,8 @@ class MPCController:
             self._pos = (self._pos + 1) % self.n_t
             self._n_err += 1
             self.mpc.record_error(err)
+        if self.mpc.options.backoff_mode == "horizon":
+            self._track_horizon_errors(t_zone, good=not chk.fault)
         rmse = self._rmse()
         out.rmse = rmse
         # 2. the SI policy: read a window from the history only when it may fire
@@ -396,7 +401,9 @@ class MPCController:
             res = self.mpc.solve(t_zone0=t_zone, t_amb=horizon.t_amb, solar=horizon.solar,
                                  q_int=horizon.q_int, price=horizon.price,
                                  t_lower=horizon.t_lower, t_upper=horizon.t_upper,
-                                 theta=self.theta)
+                                 theta=self.theta,
+                                 u_prev=self._last_u if self.mpc.options.move_penalty > 0
+                                 else None)
         except ValidationError as exc:  # an implausible forecast: a fault like a failed solve
             res = None
             why = str(exc)
@@ -421,7 +428,20 @@ class MPCController:
         out.pred_1 = self._pred_next
         out.theta = (float(self.theta[0]), float(self.theta[1]), float(self.theta[2]))
         self._last_u = u
+        self._last_now = now
         return out
+
+    def _track_horizon_errors(self, y: float, *, good: bool) -> None:
+        """Feed the MPC's k-step error record (the 'horizon' back-off) with the step that
+        just ended: the commands applied, the actual disturbances, the measurement now."""
+        model = self.mpc.model
+        u, now = self._last_u, self._last_now
+        q = w = None
+        if u is not None and now is not None and model.e is not None:
+            q = self.gain * u
+            w = model.e @ np.array([now.t_amb, now.q_int * self.setup.floor_area, now.solar])
+        self.mpc.horizon_errors.update(a=model.a, b=model.b, c=model.c, q=q, w=w,
+                                       y=y if good else math.nan, x_now=np.array([y]))
 
     def _fall_back(self, k: int, time: datetime, t_zone: float, out: ControlDecision, *,
                    status: str, why: str, use_plan: bool = True) -> ControlDecision:
@@ -462,6 +482,8 @@ class MPCController:
                 "errors": [_f(e) for e in self._errors.tolist()], "pos": self._pos,
                 "n_err": self._n_err, "pred_next": _f(self._pred_next),
                 "last_u": None if self._last_u is None else self._last_u.tolist(),
+                "last_now": None if self._last_now is None else
+                [self._last_now.t_amb, self._last_now.solar, self._last_now.q_int],
                 "plan": None if self._plan is None else [self._plan[0],
                                                          np.asarray(self._plan[1]).tolist()],
                 "n_si": self.n_si, "n_solver_failures": self.n_solver_failures,
@@ -481,6 +503,10 @@ class MPCController:
         self._pred_next = math.nan if state["pred_next"] is None else float(state["pred_next"])
         lu = state["last_u"]
         self._last_u = None if lu is None else np.asarray(lu, dtype=float)
+        ln = state.get("last_now")
+        self._last_now = None if ln is None else Disturbance(t_amb=float(ln[0]),
+                                                             solar=float(ln[1]),
+                                                             q_int=float(ln[2]))
         plan = state.get("plan")
         self._plan = None if plan is None else (int(plan[0]), np.asarray(plan[1], dtype=float))
         self.n_si = int(state["n_si"])

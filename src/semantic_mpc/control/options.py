@@ -50,9 +50,10 @@ class MPCControllerOptions:
     capacity_mode: "total" (the paper) or "effective" (ISO 13790's internal heat capacity).
     si_mode, threshold [K], margin [K], period_h [h], si_objective: the identification policy
         (:class:`~semantic_mpc.control.identification.SIPolicy`); threshold None = the graph's ρ.
-    back_off: K on both sides, or "quantile:Q" / "none"; back_off_lower / back_off_upper: K on
+    back_off: K on both sides, or "quantile:Q" / "horizon:Q" / "none"; back_off_lower / back_off_upper: K on
         one side (None = back_off); all None = the graph's back-off.
     penalty_lower / penalty_upper: slack penalties [EUR/(K h)]; None = the graph's.
+    move_penalty: move suppression [EUR/kW of change]; None = the graph's.
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
     command_mode: "power" (actuator shares) or "setpoint" (heating/cooling set-points from the
         optimal trajectory, for a plant whose thermostat tracks them).
@@ -72,6 +73,7 @@ class MPCControllerOptions:
     back_off_upper: float | None = None
     penalty_lower: float | None = None
     penalty_upper: float | None = None
+    move_penalty: float | None = None
     forecast_mode: str = "perfect"
     forecast_seed: int | None = None
     command_mode: str = "power"
@@ -86,12 +88,18 @@ class MPCControllerOptions:
             changes["penalty_lower"] = float(self.penalty_lower)
         if self.penalty_upper is not None:
             changes["penalty_upper"] = float(self.penalty_upper)
+        if self.move_penalty is not None:
+            changes["move_penalty"] = float(self.move_penalty)
         b, lo, hi = self.back_off, self.back_off_lower, self.back_off_upper
         if isinstance(b, str):
             mode, _, q = b.partition(":")
             changes["back_off_mode"] = mode
-            if mode == "quantile":
+            if mode in ("quantile", "horizon"):
                 changes["back_off_quantile"] = float(q or 0.9)
+            if mode == "horizon" and (lo is not None or hi is not None):
+                # the fixed margins are the prior until the k-step errors exist
+                changes["back_off_lower"] = setup.back_off_lower if lo is None else float(lo)
+                changes["back_off_upper"] = setup.back_off_upper if hi is None else float(hi)
         elif b is not None or lo is not None or hi is not None:
             base = float(b) if b is not None else None
             lo_v = lo if lo is not None else base
@@ -123,7 +131,7 @@ _MPC_CHOICES: dict[str, tuple[str, ...]] = {
 }
 _MPC_NUMBERS = {"threshold": True, "margin": False, "period_h": True, "back_off_lower": False,
                 "back_off_upper": False, "penalty_lower": False, "penalty_upper": False,
-                "fallback_plan_h": False}  # name -> strictly positive
+                "fallback_plan_h": False, "move_penalty": False}  # name -> strictly positive
 _RBC_FIELDS = {f.name: f for f in dataclasses.fields(RBCConfig)}
 
 
@@ -141,12 +149,12 @@ def _back_off(value: Any, key: str) -> float | str:
         if mode == "none" and not q:
             return "none"
         try:
-            ok = mode == "quantile" and 0.0 < float(q or 0.9) <= 1.0
+            ok = mode in ("quantile", "horizon") and 0.0 < float(q or 0.9) <= 1.0
         except ValueError:
             ok = False
         if not ok:
-            raise ConfigError(f"{key}: expected a margin in K or 'quantile:Q' with Q in (0, 1], "
-                              f"got {value!r}")
+            raise ConfigError(f"{key}: expected a margin in K, 'quantile:Q' or 'horizon:Q' with "
+                              f"Q in (0, 1], got {value!r}")
         return value
     return _number(value, key, strict=False)
 

@@ -114,6 +114,9 @@ class ControllerSetup:
     back_off_lower: float = 0.0  # K
     back_off_upper: float = 0.0  # K
     back_off_quantile: float = 0.9
+    #: move suppression [EUR per kW of change of an actuator's purchased power between steps]
+    #: (the graph's smpc:movePenalty; 0 = off)
+    move_penalty: float = 0.0
     windows: tuple[WindowAperture, ...] = ()
     #: angular transmittance of the glazing in 'windows' mode ("physical-double" or "none";
     #: see semantic_mpc.forecast.solar.window_disturbance)
@@ -203,6 +206,10 @@ class ControllerSetup:
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValidationError(f"ControllerSetup.{name}: expected a non-negative margin "
                                       f"in K, got {v!r}")
+        if not (isinstance(self.move_penalty, int | float) and math.isfinite(self.move_penalty)
+                and self.move_penalty >= 0):
+            raise ValidationError(f"ControllerSetup.move_penalty: expected a non-negative "
+                                  f"penalty in EUR/kW, got {self.move_penalty!r}")
         if not 0.0 < self.back_off_quantile <= 1.0:
             raise ValidationError(f"ControllerSetup.back_off_quantile: expected a value in (0, 1],"
                                   f" got {self.back_off_quantile!r}")

@@ -93,7 +93,7 @@ _PERIOD = {"label", "price", "hours", "weekdays", "months"}
 _CONTROLLER = {"dt", "prediction_horizon", "trigger_horizon", "identification_horizon",
                "trigger_threshold", "slack_penalty_lower", "slack_penalty_upper", "solar_input",
                "back_off", "back_off_mode", "back_off_lower", "back_off_upper",
-               "back_off_quantile"}
+               "back_off_quantile", "move_penalty"}
 _ELEMENT = {"name", "areal_heat_capacity", "g_value", "u_value", "area", "exposure"}
 _EXPOSURES = ("exterior", "interior", "ground")
 _BOPTEST = {"testcase", "point"}
@@ -734,6 +734,12 @@ def _one_zone(data: dict[str, Any], *, file: str, ifc: rdflib.Graph | None,
                 raise ctx.err("controller.back_off_quantile",
                               f"expected a quantile in (0, 1], got {v!r}")
             graph.add((mpc, SMPC.backOffQuantile, _dbl(float(v))))
+        if "move_penalty" in c:
+            v, _ = ctx.quantity(c["move_penalty"], "controller.move_penalty", {"EUR/kW": 1.0})
+            if v < 0:
+                raise ctx.err("controller.move_penalty",
+                              f"expected a non-negative penalty in EUR/kW, got {v!r}")
+            graph.add((mpc, SMPC.movePenalty, _dbl(v)))
     if "boptest" in data:
         _boptest_points(ctx, data["boptest"], zone)
     return graph

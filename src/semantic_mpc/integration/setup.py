@@ -273,6 +273,9 @@ def _back_off(c: dict[str, Any], cnode: str) -> dict[str, Any]:
     }
     if q is not None:
         out["back_off_quantile"] = float(q)
+    mp = _num(c, "movePenalty", node=cnode, prop="smpc:movePenalty (EUR/kW)", required=False)
+    if mp is not None:
+        out["move_penalty"] = float(mp)
     if mode == "fixed" and out["back_off_lower"] == 0.0 and out["back_off_upper"] == 0.0:
         out["back_off_mode"] = "none"
     return out
