@@ -307,13 +307,13 @@ class HorizonErrors:
         hi = np.full(self.n, float(prior[1]))
         have = self._count >= self.min_count
         if have.any():
-            full = self._count >= self.window
-            if full.all():
-                qs = np.quantile(self._buf, [1.0 - quantile, quantile], axis=1)
+            rows = self._buf[have]
+            if (self._count[have] >= self.window).all():
+                qs = np.quantile(rows, [1.0 - quantile, quantile], axis=1)
             else:
-                qs = np.nanquantile(self._buf, [1.0 - quantile, quantile], axis=1)
-            lo[have] = np.maximum(-qs[0][have], 0.0)
-            hi[have] = np.maximum(qs[1][have], 0.0)
+                qs = np.nanquantile(rows, [1.0 - quantile, quantile], axis=1)
+            lo[have] = np.maximum(-qs[0], 0.0)
+            hi[have] = np.maximum(qs[1], 0.0)
         lo = np.minimum(np.maximum.accumulate(lo), cap)
         hi = np.minimum(np.maximum.accumulate(hi), cap)
         return lo, hi
