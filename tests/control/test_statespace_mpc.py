@@ -145,7 +145,7 @@ def test_horizon_errors_learn_a_growing_bias_per_step():
     """A model that misses a constant heat gain under-predicts by more at each step ahead;
     the tightening of the upper bound grows along the horizon and the lower one stays 0."""
     n = 12
-    rec = HorizonErrors(n, window=50)
+    rec = HorizonErrors(n, window=50, refresh=1)
     rec.min_count = 10
     a, b, c = np.array([[0.95]]), np.array([[1e-4]]), np.array([[1.0]])
     true_w = 0.05 * 20.0 + 0.02  # the plant: +0.02 K per step the model does not know
@@ -167,7 +167,7 @@ def test_horizon_errors_learn_a_growing_bias_per_step():
     capped = rec.margins(0.9, cap=0.05, prior=prior)[1]
     assert capped.max() == pytest.approx(0.05)
     # a checkpoint restores the record exactly
-    other = HorizonErrors(n, window=50)
+    other = HorizonErrors(n, window=50, refresh=1)
     other.min_count = 10
     other.restore(rec.state())
     np.testing.assert_array_equal(other.margins(0.9, cap=5.0, prior=prior)[1], hi)

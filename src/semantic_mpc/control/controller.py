@@ -254,6 +254,8 @@ class MPCController:
             kw["margin"] = float(o.margin)
         if o.period_h is not None:
             kw["period_hours"] = float(o.period_h)
+        if o.si_start_h is not None:
+            kw["min_samples"] = min(setup.n_s, max(2, setup.steps(o.si_start_h * 3600.0)))
         self.policy = SIPolicy(setup, **kw)
         self.fallback = RuleBasedController(setup, mode="setback")
         self.guard = SensorGuard(sensor=setup.sensors.get("temperature", "t_zone"),
@@ -377,7 +379,7 @@ class MPCController:
         out.rmse = rmse
         # 2. the SI policy: read a window from the history only when it may fire
         p = self.policy
-        out.si_eligible = k >= self.n_s and p.mode != "never"
+        out.si_eligible = k >= p.n_min and p.mode != "never"
         if history is not None and p.needs_window(k, rmse):
             data = self._si_data(history, k)
             dec = p.decide(k, data)

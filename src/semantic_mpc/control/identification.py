@@ -375,8 +375,9 @@ class SIPolicy:
         after a rejected fit the current RMSE becomes the reference (θ cannot do better);
         ``every_step`` (the paper's "MHE"-like comparison); ``periodic`` (every
         ``period_hours``); ``never`` (θ0 throughout).
-    RMSE is evaluated once N_t+1 samples exist and an SI runs only with N_s+1 samples (the
-    last N_s+1 are used). A fit that is worse on the trigger window than the θ in force
+    RMSE is evaluated once N_t+1 samples exist and an SI runs once ``min_samples``+1 exist
+    (default N_s, the paper: a full identification window; ours starts earlier, on the data
+    there is, the bounds keeping the fit sane) on the last N_s+1 of them (or all there are). A fit that is worse on the trigger window than the θ in force
     (by ``objective``'s RMSE) is rejected and counted.
     """
 
@@ -384,7 +385,7 @@ class SIPolicy:
                  threshold: float | None = None, margin: float = 0.05,
                  period_hours: float = 24.0, objective: str = "one-step",
                  horizon: int | None = None, reference_half_life: float = 7 * 86400.0,
-                 theta: Theta | None = None) -> None:
+                 theta: Theta | None = None, min_samples: int | None = None) -> None:
         if mode not in SI_MODES:
             raise IdentificationError(f"mode: expected one of {list(SI_MODES)}, got {mode!r}")
         if objective not in OBJECTIVES:
@@ -412,6 +413,11 @@ class SIPolicy:
         self.theta = theta or setup.theta0
         self.n_t = setup.n_t
         self.n_s = setup.n_s
+        n_min = self.n_s if min_samples is None else int(min_samples)
+        if not 2 <= n_min <= self.n_s:
+            raise IdentificationError(f"min_samples: expected 2..N_s={self.n_s} samples, got "
+                                      f"{min_samples!r}")
+        self.n_min = n_min
         # counters
         self.n_triggers = 0
         self.n_accepted = 0
@@ -470,7 +476,7 @@ class SIPolicy:
         if (self.mode == "event-relative" and self._last_fit_k is not None
                 and self.reference is None and k - self._last_fit_k >= self.n_t):
             return True
-        if k < self.n_s:
+        if k < self.n_min:
             return False
         if self.mode in ("event", "event-relative"):
             return bool(math.isfinite(rmse) and rmse > self.current_threshold(k))
@@ -526,9 +532,9 @@ class SIPolicy:
         else:  # periodic
             fire = self._last_si_k is None or k - self._last_si_k >= self.period_steps
             reason = f"periodic every {self.period_steps} steps"
-        if fire and n < self.n_s + 1:
+        if fire and n < self.n_min + 1:
             fire = False
-            reason += f"; waiting for N_s+1={self.n_s + 1} samples"
+            reason += f"; waiting for {self.n_min + 1} samples"
         if not fire:
             dec = SIDecision(k=k, rmse=rmse, threshold=thr, triggered=False, accepted=False,
                              theta=self.theta, reason=reason)

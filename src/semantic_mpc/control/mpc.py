@@ -253,12 +253,16 @@ class HorizonErrors:
     step's state estimate) is advanced by the *model* with the *actual* inputs, so its error
     against the measurement is the model's own k-step error, not the plan's (later moves of a
     receding-horizon plan change) nor the forecast's. The last ``window`` errors of each k are
-    kept; :meth:`margins` turns them into per-step tightenings.
+    kept; :meth:`margins` turns them into per-step tightenings, recomputed every ``refresh``
+    updates (the quantiles of N x window errors cost more than the solve).
     """
 
-    def __init__(self, n: int, *, window: int = 288) -> None:
+    def __init__(self, n: int, *, window: int = 288, refresh: int = 12) -> None:
         self.n = int(n)
         self.window = int(window)
+        self.refresh = int(refresh)
+        self._updates = 0
+        self._cache: tuple[int, float, float, float, float, np.ndarray, np.ndarray] | None = None
         self._buf = np.full((self.n, self.window), np.nan)
         self._pos = np.zeros(self.n, dtype=int)
         self._count = np.zeros(self.n, dtype=int)
@@ -296,6 +300,7 @@ class HorizonErrors:
         self._sims[self._slot] = x_now
         self._ages[self._slot] = 0
         self._slot = (self._slot + 1) % self.n
+        self._updates += 1
 
     def margins(self, quantile: float, *, cap: float, prior: tuple[float, float]
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -303,6 +308,10 @@ class HorizonErrors:
         that would push the zone below (predicted minus measured) / above (measured minus
         predicted) the band, at least 0, non-decreasing along the horizon, capped at ``cap``;
         ``prior`` where fewer than :attr:`min_count` errors exist."""
+        c = self._cache
+        if (c is not None and self._updates - c[0] < self.refresh
+                and c[1:5] == (quantile, cap, prior[0], prior[1])):
+            return c[5], c[6]
         lo = np.full(self.n, float(prior[0]))
         hi = np.full(self.n, float(prior[1]))
         have = self._count >= self.min_count
@@ -316,6 +325,8 @@ class HorizonErrors:
             hi[have] = np.maximum(qs[1], 0.0)
         lo = np.minimum(np.maximum.accumulate(lo), cap)
         hi = np.minimum(np.maximum.accumulate(hi), cap)
+        self._cache = (self._updates, float(quantile), float(cap), float(prior[0]),
+                       float(prior[1]), lo, hi)
         return lo, hi
 
     min_count = 36
@@ -325,7 +336,9 @@ class HorizonErrors:
                         for row in self._buf],
                 "pos": self._pos.tolist(), "count": self._count.tolist(),
                 "sims": None if self._sims is None else self._sims.tolist(),
-                "ages": self._ages.tolist(), "slot": self._slot}
+                "ages": self._ages.tolist(), "slot": self._slot, "updates": self._updates,
+                "cache": None if self._cache is None else
+                [*self._cache[:5], self._cache[5].tolist(), self._cache[6].tolist()]}
 
     def restore(self, state: dict[str, Any]) -> None:
         self._buf = np.array([[math.nan if v is None else v for v in row]
@@ -336,6 +349,11 @@ class HorizonErrors:
         self._sims = None if state["sims"] is None else np.asarray(state["sims"], dtype=float)
         self._ages = np.asarray(state["ages"], dtype=int)
         self._slot = int(state["slot"])
+        self._updates = int(state.get("updates", 0))
+        c = state.get("cache")
+        self._cache = None if c is None else (int(c[0]), float(c[1]), float(c[2]), float(c[3]),
+                                              float(c[4]), np.asarray(c[5], dtype=float),
+                                              np.asarray(c[6], dtype=float))
 
 
 def _band(name: str, value: Any, n: int, ny: int) -> np.ndarray:

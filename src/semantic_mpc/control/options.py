@@ -54,6 +54,8 @@ class MPCControllerOptions:
         one side (None = back_off); all None = the graph's back-off.
     penalty_lower / penalty_upper: slack penalties [EUR/(K h)]; None = the graph's.
     move_penalty: move suppression [EUR/kW of change]; None = the graph's.
+    si_start_h: hours of data before the first identification may run (capped at the
+        identification horizon N_s, which is the default: the paper's).
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
     command_mode: "power" (actuator shares) or "setpoint" (heating/cooling set-points from the
         optimal trajectory, for a plant whose thermostat tracks them).
@@ -74,6 +76,7 @@ class MPCControllerOptions:
     penalty_lower: float | None = None
     penalty_upper: float | None = None
     move_penalty: float | None = None
+    si_start_h: float | None = None
     forecast_mode: str = "perfect"
     forecast_seed: int | None = None
     command_mode: str = "power"
@@ -131,7 +134,8 @@ _MPC_CHOICES: dict[str, tuple[str, ...]] = {
 }
 _MPC_NUMBERS = {"threshold": True, "margin": False, "period_h": True, "back_off_lower": False,
                 "back_off_upper": False, "penalty_lower": False, "penalty_upper": False,
-                "fallback_plan_h": False, "move_penalty": False}  # name -> strictly positive
+                "fallback_plan_h": False, "move_penalty": False,
+                "si_start_h": True}  # name -> strictly positive
 _RBC_FIELDS = {f.name: f for f in dataclasses.fields(RBCConfig)}
 
 
