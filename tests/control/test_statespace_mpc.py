@@ -105,7 +105,7 @@ def test_move_penalty_smooths_the_plan_and_keeps_it_an_lp():
     rng = np.random.default_rng(6)
     inst = _inst(96, rng, price=np.tile([0.05, 0.3], 48))  # a price that invites chatter
     free = EconomicMPC(setup).solve(**inst)
-    smooth = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05)).solve(
+    smooth = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05, move_steps=None)).solve(
         **inst, u_prev=np.zeros(4))
     assert free.success and smooth.success
 
@@ -115,8 +115,13 @@ def test_move_penalty_smooths_the_plan_and_keeps_it_an_lp():
     assert total_moves(smooth.u) < 0.5 * total_moves(free.u)
     # the penalty is part of the objective: cost >= the energy + comfort part
     assert smooth.cost >= smooth.energy_cost - 1e-9
+    near = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05, move_steps=12)).solve(
+        **inst, u_prev=np.zeros(4))
+    assert near.success and total_moves(near.u) < total_moves(free.u)
     with pytest.raises(ValidationError, match="move_penalty"):
         MPCOptions(move_penalty=-1.0)
+    with pytest.raises(ValidationError, match="move_steps"):
+        MPCOptions(move_steps=0)
     with pytest.raises(ValidationError, match="u_prev"):
         EconomicMPC(setup, options=MPCOptions(move_penalty=0.05)).solve(**inst,
                                                                         u_prev=[0.0, 1.0])

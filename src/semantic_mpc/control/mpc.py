@@ -115,6 +115,9 @@ class MPCOptions:
     time_limit: HiGHS time limit per solve [s].
     move_penalty: EUR per kW of change in an actuator's purchased power between steps
         (:class:`EconomicMPC`; 0 = no move suppression).
+    move_steps: penalise the moves of the first ``move_steps`` steps only (None = all N_c;
+        the applied move is the first, the rest are re-planned every step; 24 = 2 h at 5-min
+        steps: the LP then needs 4 warm-started iterations instead of 15, bench mpc).
     net_opposing: cancel simultaneous heating and cooling in the plan (:func:`net_opposing`).
     min_count: 'horizon' back-off: errors a horizon step needs before its own quantile
         replaces the prior (``backoff_lower`` / ``backoff_upper``).
@@ -134,6 +137,7 @@ class MPCOptions:
     horizon: int | None = None
     time_limit: float = 10.0
     move_penalty: float = 0.0
+    move_steps: int | None = 24
     net_opposing: bool = True
     min_count: int = 36
     shift_basis: bool = False
@@ -165,6 +169,11 @@ class MPCOptions:
         if not (math.isfinite(self.move_penalty) and self.move_penalty >= 0):
             raise ValidationError(f"MPCOptions.move_penalty: expected a non-negative penalty in "
                                   f"EUR/kW, got {self.move_penalty!r}")
+        if self.move_steps is not None and (isinstance(self.move_steps, bool)
+                                            or not isinstance(self.move_steps, int)
+                                            or self.move_steps < 1):
+            raise ValidationError(f"MPCOptions.move_steps: expected a positive number of steps "
+                                  f"or None, got {self.move_steps!r}")
         if self.min_count < 1:
             raise ValidationError(f"MPCOptions.min_count: expected >= 1, got "
                                   f"{self.min_count!r}")
@@ -471,6 +480,12 @@ class EconomicMPC:
     def _moves(self) -> bool:
         return self.options.move_penalty > 0
 
+    @property
+    def n_moves(self) -> int:
+        """Leading horizon steps whose moves are penalised (``MPCOptions.move_steps``)."""
+        ms = self.options.move_steps
+        return self.n if ms is None else max(1, min(self.n, int(ms)))
+
     def _coeffs(self, model: LinearModel) -> dict[tuple[int, int], float]:
         """The model-dependent matrix entries {(row, col): value}: -b gain (u) and -a (x)."""
         n, m, nx = self.n, self.m, self.nx
@@ -494,7 +509,8 @@ class EconomicMPC:
         n, m, nx, ny = self.n, self.m, self.nx, self.ny
         cu, cx, cl, ch = self._cols()
         moves = self._moves
-        nmov = n * m if moves else 0
+        n_mv = self.n_moves
+        nmov = n_mv * m if moves else 0
         ncol = ch + n * ny + 2 * nmov
         r_lo, r_hi, r_mv = n * nx, n * nx + n * ny, n * nx + 2 * n * ny
         nrow = r_mv + nmov
@@ -509,10 +525,10 @@ class EconomicMPC:
                     if bg[r, j] != 0.0:
                         index.append(i * nx + r)
                         value.append(-bg[r, j])
-                if moves:
+                if moves and i < n_mv:
                     index.append(r_mv + i * m + j)
                     value.append(1.0)
-                    if i + 1 < n:
+                    if i + 1 < n_mv:
                         index.append(r_mv + (i + 1) * m + j)
                         value.append(-1.0)
                 starts.append(len(index))
@@ -552,7 +568,7 @@ class EconomicMPC:
         cost[cl:ch] = self.mu[0] * self.dt / 3600.0
         cost[ch:ch + n * ny] = self.mu[1] * self.dt / 3600.0
         if moves:
-            w = self.options.move_penalty * np.tile(self.p_max / 1000.0, n)
+            w = self.options.move_penalty * np.tile(self.p_max / 1000.0, n_mv)
             cost[ch + n * ny:] = np.concatenate([w, w])
         lower = np.zeros(ncol)
         upper = np.full(ncol, inf)
