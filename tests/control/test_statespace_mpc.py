@@ -115,9 +115,13 @@ def test_move_penalty_smooths_the_plan_and_keeps_it_an_lp():
     assert total_moves(smooth.u) < 0.5 * total_moves(free.u)
     # the penalty is part of the objective: cost >= the energy + comfort part
     assert smooth.cost >= smooth.energy_cost - 1e-9
+    # penalised over the first hour only: that hour is smooth, the rest as free
+    hot = dict(inst, t_zone0=25.0)
+    free_hot = EconomicMPC(setup).solve(**hot)
     near = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05, move_steps=12)).solve(
-        **inst, u_prev=np.zeros(4))
-    assert near.success and total_moves(near.u) < total_moves(free.u)
+        **hot, u_prev=np.zeros(4))
+    assert near.success
+    assert total_moves(near.u[:12]) < 0.2 * total_moves(free_hot.u[:12])
     with pytest.raises(ValidationError, match="move_penalty"):
         MPCOptions(move_penalty=-1.0)
     with pytest.raises(ValidationError, match="move_steps"):
