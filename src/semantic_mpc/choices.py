@@ -20,6 +20,7 @@ __all__ = [
     "SI_MODES",
     "SI_OBJECTIVES",
     "SOLAR_INPUTS",
+    "ZONE_MODELS",
     "check_choice",
 ]
 
@@ -31,6 +32,9 @@ CAPACITY_MODES: tuple[str, ...] = ("total", "effective")
 #: the default everywhere (CLI, setup, services, experiments): the paper's total capacity was
 #: 3-6 times the identified one (DESIGN §5)
 DEFAULT_CAPACITY_MODE = "effective"
+#: the zone model of the MPC and the SI: the paper's 1R1C, or the two-state grey-box (zone air
+#: and thermal mass, :mod:`semantic_mpc.control.rc2`) with a Kalman filter for the mass
+ZONE_MODELS: tuple[str, ...] = ("1r1c", "2state")
 #: when the system identification runs (DESIGN §6)
 SI_MODES: tuple[str, ...] = ("event", "event-relative", "every_step", "periodic", "never")
 #: what the identification fits: one-step or multi-step (simulation over N_c) errors

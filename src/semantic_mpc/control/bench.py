@@ -387,3 +387,46 @@ def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0) -> dict[s
         raise SolverError(f"bench si: θ recovered only within {err:.3g} (> 0.02)")
     return {"n_samples": n_samples, "si_p50_ms": round(float(np.median(times)) * 1e3, 4),
             "theta_rel_err": err}
+
+
+#: A BESTEST 600-like two-state θ2 (r_a, r_am, r_m [K/W], c_a, c_m [J/K], alpha_a, alpha_m
+#: [m2]): the graph's θ2 0 of the lightweight case (integration.envelope.two_state_parameters)
+#: with the air node at air + a little furniture.
+THETA2_BESTEST = (0.0173, 0.0025, 0.0192, 4.0e5, 1.93e6, 1.9, 7.6)
+
+
+def si2_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
+                sensor_noise: float = 0.05,
+                theta: tuple[float, ...] = THETA2_BESTEST, q_int_air_fraction: float = 0.6
+                ) -> dict[str, Any]:
+    """Two-state data with known θ2: the same weather and thermostat-like excitation as
+    :func:`si_dataset`, process noise ``noise`` [K] per step on the air node and Gaussian
+    sensor noise ``sensor_noise`` [K] on the reported air temperature. Also returns the true
+    mass temperature (``t_mass``)."""
+    from semantic_mpc.control.rc2 import discretise2
+
+    setup = bench_setup()
+    w = synthetic_july(n_samples, seed=seed)
+    rng = np.random.default_rng(seed + 7)
+    ad, gd = discretise2(theta, DT, q_int_air_fraction=q_int_air_fraction)
+    x = np.empty((n_samples, 2))
+    q = np.zeros(n_samples)
+    x[0] = (24.0, 24.5)
+    cool_cap = 1814.0 * 2.7
+    heat_cap = 2787 * 0.9 + 1477 * 0.8 + 261 * 0.8
+    y = np.empty(n_samples)
+    for k in range(n_samples):
+        y[k] = x[k, 0] + rng.normal(0.0, sensor_noise)
+        if k == n_samples - 1:
+            break
+        if y[k] > w["upper"][k] - 3.0:
+            q[k] = -cool_cap * rng.uniform(0.2, 1.0)
+        elif y[k] < w["lower"][k] + 0.5:
+            q[k] = heat_cap * rng.uniform(0.1, 0.6)
+        else:
+            q[k] = rng.choice([0.0, -0.3 * cool_cap, 0.2 * heat_cap])
+        u = np.array([q[k], w["t_amb"][k], w["q_int"][k] * setup.floor_area, w["ghi"][k]])
+        x[k + 1] = ad @ x[k] + gd @ u + np.array([rng.normal(0.0, noise), 0.0])
+    return {"t_zone": y, "t_amb": w["t_amb"], "q_hvac": q, "q_int": w["q_int"],
+            "solar": w["ghi"], "area": setup.floor_area, "t_mass": x[:, 1],
+            "t_air": x[:, 0], "q_int_air_fraction": q_int_air_fraction}

@@ -10,7 +10,7 @@ import math
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from typing import Any
 
-from semantic_mpc.choices import BACKOFF_MODES, SOLAR_INPUTS, check_choice
+from semantic_mpc.choices import BACKOFF_MODES, SOLAR_INPUTS, ZONE_MODELS, check_choice
 from semantic_mpc.errors import ValidationError
 
 __all__ = [
@@ -18,12 +18,19 @@ __all__ = [
     "Actuator",
     "ComfortSchedule",
     "ControllerSetup",
+    "THETA2_NAMES",
     "Theta",
     "WindowAperture",
 ]
 
 #: Order of the inputs u = [u_cc, u_hc, u_rc, u_rad] (a zone may have a subset, in this order).
 ACTUATOR_KINDS: tuple[str, ...] = ("cooling_coil", "heating_coil", "reheat_coil", "radiator")
+
+#: The two-state model's parameters (:mod:`semantic_mpc.control.rc2`), in this order: r_a
+#: [K/W] air to ambient, r_am [K/W] air to mass, r_m [K/W] mass to ambient, c_a [J/K] air node,
+#: c_m [J/K] mass node, alpha_a and alpha_m solar apertures of the air and the mass node [m2 in
+#: 'ghi' mode, - in 'windows' mode].
+THETA2_NAMES: tuple[str, ...] = ("r_a", "r_am", "r_m", "c_a", "c_m", "alpha_a", "alpha_m")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -122,6 +129,15 @@ class ControllerSetup:
     latitude: float | None = None
     longitude: float | None = None
     elevation: float | None = None
+    #: the zone model of the MPC and the SI: "1r1c" (the paper's, from ``theta0`` and its
+    #: bounds) or "2state" (zone air + thermal mass, from ``theta2_0`` and its bounds)
+    model: str = "1r1c"
+    #: two-state parameters in the order of :data:`THETA2_NAMES` (None: not derived)
+    theta2_0: tuple[float, ...] | None = None
+    theta2_lower: tuple[float, ...] | None = None
+    theta2_upper: tuple[float, ...] | None = None
+    #: share of the internal gains the two-state model gives the air node (the rest: the mass)
+    q_int_air_fraction: float = 0.5
     breakdown: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -209,9 +225,51 @@ class ControllerSetup:
         if self.glazing_angular not in ("physical-double", "none"):
             raise ValidationError(f"ControllerSetup.glazing_angular: expected 'physical-double' "
                                   f"or 'none', got {self.glazing_angular!r}")
+        self._validate_theta2()
         if self.solar_input == "windows" and not self.windows:
             raise ValidationError("ControllerSetup.windows: 'windows' solar input needs at least "
                                   "one window with area, g-value, azimuth and tilt")
+
+    def _validate_theta2(self) -> None:
+        check_choice(self.model, ZONE_MODELS, name="ControllerSetup.model", error=ValidationError)
+        given = [n for n in ("theta2_0", "theta2_lower", "theta2_upper")
+                 if getattr(self, n) is not None]
+        if self.model == "2state" and not given:
+            raise ValidationError("ControllerSetup.theta2_0: model '2state' needs theta2_0, "
+                                  "theta2_lower and theta2_upper (7 values each: "
+                                  f"{', '.join(THETA2_NAMES)})")
+        if given and len(given) != 3:
+            missing = sorted({"theta2_0", "theta2_lower", "theta2_upper"} - set(given))
+            raise ValidationError(f"ControllerSetup.{missing[0]}: missing; theta2_0, "
+                                  "theta2_lower and theta2_upper go together")
+        if given:
+            vals: dict[str, tuple[float, ...]] = {}
+            for n in ("theta2_0", "theta2_lower", "theta2_upper"):
+                v = getattr(self, n)
+                try:
+                    t = tuple(float(x) for x in v)
+                except (TypeError, ValueError):
+                    raise ValidationError(f"ControllerSetup.{n}: expected {len(THETA2_NAMES)} "
+                                          f"numbers ({', '.join(THETA2_NAMES)}), got "
+                                          f"{v!r}") from None
+                if len(t) != len(THETA2_NAMES):
+                    raise ValidationError(f"ControllerSetup.{n}: expected {len(THETA2_NAMES)} "
+                                          f"values ({', '.join(THETA2_NAMES)}), got {len(t)}")
+                for name, x in zip(THETA2_NAMES, t, strict=True):
+                    if not (math.isfinite(x) and x > 0):
+                        raise ValidationError(f"ControllerSetup.{n}.{name}: expected a positive "
+                                              f"finite number, got {x!r}")
+                vals[n] = t
+                object.__setattr__(self, n, t)
+            for i, name in enumerate(THETA2_NAMES):
+                lo, x0, hi = (vals[n][i] for n in ("theta2_lower", "theta2_0", "theta2_upper"))
+                if not lo <= x0 <= hi:
+                    raise ValidationError(f"ControllerSetup.theta2_0.{name}: {x0!r} is outside "
+                                          f"its bounds [{lo!r}, {hi!r}]")
+        f = self.q_int_air_fraction
+        if not (isinstance(f, int | float) and math.isfinite(f) and 0.0 <= f <= 1.0):
+            raise ValidationError(f"ControllerSetup.q_int_air_fraction: expected a share in "
+                                  f"[0, 1], got {f!r}")
 
     # -- (de)serialisation -----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
