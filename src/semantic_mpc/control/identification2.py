@@ -34,16 +34,21 @@ from typing import Any
 import numpy as np
 
 from semantic_mpc.control.identification import SIData, SIResult
-from semantic_mpc.control.kalman import KalmanNoise, filter_window
+from semantic_mpc.control.kalman import (
+    KalmanNoise,
+    stationary_filter_batch,
+    stationary_gain_batch,
+)
 from semantic_mpc.control.rc2 import (
     THETA2_NAMES,
     Theta2,
     Theta2Like,
     continuous_batch,
-    zoh_batch,
     as_theta2_array,
     equivalent_1r1c,
     inputs_matrix,
+    response_batch,
+    zoh_batch,
 )
 from semantic_mpc.control.setup import ControllerSetup
 from semantic_mpc.errors import IdentificationError, ValidationError
@@ -56,10 +61,9 @@ __all__ = ["SIResult2", "Segments", "identify2", "identify2_setup", "segment_err
 class SIResult2(SIResult):
     """An :class:`~semantic_mpc.control.identification.SIResult` of the two-state model:
     ``theta`` is the equivalent 1R1C triple of ``theta2`` (for the trace columns), ``theta2``
-    the fit (the start when ``success`` is False), ``n_outer`` filter re-runs."""
+    the fit (the start when ``success`` is False)."""
 
     theta2: Theta2
-    n_outer: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,45 +107,92 @@ def _segments(y: np.ndarray, u: np.ndarray, horizon: int) -> Segments:
 
 
 class _Problem:
-    """Residuals of the segments for batches of log-parameters."""
+    """Residuals of the segments for batches of parameter sets, each segment starting from the
+    stationary Kalman filter's estimate with the same parameters (so that the Jacobian sees the
+    starts move with θ2)."""
 
     def __init__(self, y: np.ndarray, u: np.ndarray, seg: Segments, *, dt: float, f: float,
                  noise: KalmanNoise) -> None:
-        self.y_all, self.u_all = y, u
+        self.u_all = u
         self.seg = seg
         self.dt, self.f, self.noise = dt, f, noise
         s, h = seg.y.shape
         self.s, self.h = s, h
-        self.u_flat = seg.u.reshape(s * h, 4)
-        self.x0 = np.zeros((s, 2))
+        self.idx = seg.starts[:, None] + np.arange(h)[None, :]
+        # the filter needs every step: gaps in y are bridged linearly, unknown inputs held
+        # (segments touching either are not fitted)
+        self.y_filter = _fill(y)
+        self.u_filter = np.column_stack([_fill(u[:, j], hold=True) for j in range(4)])
 
     def discretise(self, th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         a, g = continuous_batch(th, self.f)
         return zoh_batch(a, g, self.dt)
 
-    def set_starts(self, theta: np.ndarray) -> None:
-        """Filter the whole window with ``theta``; the segments start from its estimates."""
-        ad, gd = self.discretise(theta[None, :])
-        w = self.u_all @ gd[0].T
-        xs, _ = filter_window(ad[0], w, self.y_all, noise=self.noise)
-        self.x0 = xs[self.seg.starts]
-
     def simulate(self, th: np.ndarray) -> np.ndarray:
-        """Air temperatures (P, S, H) for parameter rows ``th`` (P, 7)."""
+        """Air temperatures (P, S, H) for parameter rows ``th`` (P, 7), all segments and
+        parameter sets at once, no Python loop over the steps."""
         ad, gd = self.discretise(th)
-        p = th.shape[0]
-        w = (self.u_flat[None, :, :] @ gd.transpose(0, 2, 1)).reshape(p, self.s, self.h, 2)
-        adt = ad.transpose(0, 2, 1)
-        x = np.broadcast_to(self.x0, (p, self.s, 2))
-        out = np.empty((p, self.s, self.h))
-        for k in range(self.h):
-            x = x @ adt + w[:, :, k, :]
-            out[:, :, k] = x[:, :, 0]
-        return out
+        w_all = self.u_filter[None, :, :] @ gd.transpose(0, 2, 1)  # (P, N, 2)
+        gain = stationary_gain_batch(ad, self.noise)
+        xs = stationary_filter_batch(ad, w_all, self.y_filter, gain)
+        x0 = xs[:, self.seg.starts, :]  # (P, S, 2)
+        # open loop from zero over the whole window: z[n] = sum_j ad^(n-1-j) w[j]; a segment
+        # from step s with state x0 is then x[s+k] = ad^k (x0 - z[s]) + z[s+k]
+        src = np.zeros_like(w_all)
+        src[:, 1:, :] = w_all[:, :-1, :]
+        z = response_batch(ad, src)
+        mk = _first_row_powers(ad, self.h)  # (P, H+1, 2): c ad^m, m = 0..H
+        free = (x0 - z[:, self.seg.starts, :]) @ mk[:, 1:, :].transpose(0, 2, 1)
+        return free + z[:, self.idx + 1, 0]
 
     def residuals(self, th: np.ndarray) -> np.ndarray:
         """(P, S*H) residuals ``y_meas - y_sim``."""
         return (self.seg.y[None] - self.simulate(th)).reshape(th.shape[0], -1)
+
+
+def _first_row_powers(ad: np.ndarray, n: int) -> np.ndarray:
+    """``c ad^m`` (P, n+1, 2) for m = 0..n, ``c = [1, 0]``, by Sylvester's formula on the real
+    eigenvalues of each ``ad`` (P, 2, 2) (the confluent form where they coincide)."""
+    tr = ad[:, 0, 0] + ad[:, 1, 1]
+    det = ad[:, 0, 0] * ad[:, 1, 1] - ad[:, 0, 1] * ad[:, 1, 0]
+    sq = np.sqrt(np.maximum(tr * tr / 4.0 - det, 0.0))
+    m1, m2 = tr / 2.0 + sq, tr / 2.0 - sq
+    k = np.arange(n + 1)[None, :]
+    gap = m1 - m2
+    close = gap <= 1e-9 * np.maximum(np.abs(m1), 1e-300)
+    safe = np.where(close, 1.0, gap)[:, None]
+    p1, p2 = m1[:, None] ** k, m2[:, None] ** k
+    # first row of (m1^k (A - m2 I) - m2^k (A - m1 I)) / (m1 - m2)
+    out = np.empty((ad.shape[0], n + 1, 2))
+    a00, a01 = ad[:, 0, 0][:, None], ad[:, 0, 1][:, None]
+    out[:, :, 0] = (p1 * (a00 - m2[:, None]) - p2 * (a00 - m1[:, None])) / safe
+    out[:, :, 1] = (p1 - p2) * a01 / safe
+    if np.any(close):
+        mm = (tr / 2.0)[:, None]
+        pk = mm ** k
+        pk1 = k * mm ** np.maximum(k - 1, 0)
+        c0 = pk + pk1 * (a00 - mm)
+        c1 = pk1 * a01
+        out[:, :, 0] = np.where(close[:, None], c0, out[:, :, 0])
+        out[:, :, 1] = np.where(close[:, None], c1, out[:, :, 1])
+    return out
+
+
+def _fill(x: np.ndarray, *, hold: bool = False) -> np.ndarray:
+    """``x`` with NaN replaced: linear interpolation (``hold``: the previous value); the ends
+    take the nearest finite value; all-NaN gives zeros."""
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    if ok.all():
+        return x
+    if not ok.any():
+        return np.zeros_like(x)
+    i = np.arange(x.size)
+    if hold:
+        last = np.maximum.accumulate(np.where(ok, i, -1))
+        first = int(np.flatnonzero(ok)[0])
+        return x[np.where(last < 0, first, last)]
+    return np.interp(i, i[ok], x[ok])
 
 
 def _bounds(theta0: Any, lower: Any, upper: Any) -> tuple[np.ndarray, ...]:
@@ -176,7 +227,7 @@ _FD_STEP = 1e-6  # forward-difference step in log-parameters
 
 def _levenberg_marquardt(prob: _Problem, p0: np.ndarray, free: np.ndarray, lo: np.ndarray,
                          hi: np.ndarray, *, max_iter: int, ftol: float, xtol: float
-                         ) -> tuple[np.ndarray, int, str]:
+                         ) -> tuple[np.ndarray, np.ndarray, int, str]:
     """Box-constrained Levenberg-Marquardt in log-parameters (steps projected on the bounds;
     Marquardt's diagonal scaling). Small dense normal equations (7 x 7): faster here than
     ``scipy.optimize.least_squares``, whose SVD of the tall Jacobian dominated (measured
@@ -224,7 +275,7 @@ def _levenberg_marquardt(prob: _Problem, p0: np.ndarray, free: np.ndarray, lo: n
             break
         dp = float(np.max(np.abs(q - p)))
         rel = (cost - cost_new) / max(cost, 1e-300)
-        p, cost = q, cost_new
+        p, cost, r = q, cost_new, r_new
         lam = max(lam / 3.0, 1e-9)
         if rel < ftol or dp < xtol:
             message = (f"converged: relative cost decrease {rel:.2g} < ftol" if rel < ftol
@@ -232,14 +283,13 @@ def _levenberg_marquardt(prob: _Problem, p0: np.ndarray, free: np.ndarray, lo: n
             break
         r, jt = with_jacobian(p)
         nfev += nf + 1
-    return p, nfev, message
+    return p, r, nfev, message
 
 
 def identify2(*, theta0: Theta2 | Theta2Like, lower: Theta2 | Theta2Like,
               upper: Theta2 | Theta2Like, data: SIData, area: float, dt: float, horizon: int,
               q_int_air_fraction: float = 0.5, noise: KalmanNoise | None = None,
-              max_outer: int = 3, max_iter: int = 30, outer_tol: float = 1e-3,
-              ftol: float = 1e-6, xtol: float = 1e-5) -> SIResult2:
+              max_iter: int = 30, ftol: float = 1e-4, xtol: float = 1e-5) -> SIResult2:
     """Fit θ2 on the ``horizon``-step simulation error of ``data`` (module docstring).
 
     ``theta0`` is the warm start (the θ2 in force), ``lower``/``upper`` the bounds (positive).
@@ -258,48 +308,35 @@ def identify2(*, theta0: Theta2 | Theta2Like, lower: Theta2 | Theta2Like,
     start = Theta2.from_sequence(np.clip(th0, lo, hi))
 
     def result(status: str, ok: bool, msg: str, theta: np.ndarray, cost: float, rmse: float,
-               nfev: int, n_outer: int) -> SIResult2:
+               nfev: int) -> SIResult2:
         t2 = Theta2.from_sequence(theta)
         return SIResult2(status=status, success=ok, message=msg, theta=equivalent_1r1c(theta),
                          theta2=t2, cost=cost, rmse=rmse, n_used=seg.n_used,
                          n_dropped=n_dropped, nfev=nfev, time=_time.perf_counter() - t_start,
-                         objective="multi-step", n_outer=n_outer)
+                         objective="multi-step")
 
     if seg.n_used < 3:
         return result("insufficient_data", False,
                       f"only {seg.n_used} valid residuals after dropping {n_dropped} with NaN "
-                      "(need >= 3)", np.array(start.as_tuple()), math.nan, math.nan, 0, 0)
+                      "(need >= 3)", np.array(start.as_tuple()), math.nan, math.nan, 0)
     prob = _Problem(y, u, seg, dt=float(dt), f=float(q_int_air_fraction), noise=noise)
     p_lo, p_hi = np.log(lo), np.log(hi)
     free = p_lo < p_hi
     p = np.clip(np.log(np.array(start.as_tuple())), p_lo, p_hi)
     if not free.any():
-        prob.set_starts(np.exp(p))
         r = prob.residuals(np.exp(p)[None])[0]
         return result("fixed", True, "all parameters fixed by bounds", np.exp(p),
-                      float(0.5 * r @ r), float(np.sqrt(np.mean(r * r))), 1, 1)
+                      float(0.5 * r @ r), float(np.sqrt(np.mean(r * r))), 1)
     lo_f, hi_f = p_lo[free], p_hi[free]
-    nfev = 0
-    message = ""
-    n_outer = 0
-    for n_outer in range(1, max_outer + 1):
-        prob.set_starts(np.exp(p))
-        p_new, nf_i, message = _levenberg_marquardt(prob, p, free, lo_f, hi_f,
-                                                   max_iter=max_iter, ftol=ftol, xtol=xtol)
-        nfev += nf_i
-        moved = float(np.max(np.abs(p_new - p)))
-        p = p_new
-        if moved < outer_tol:
-            break
+    p, r, nfev, message = _levenberg_marquardt(prob, p, free, lo_f, hi_f, max_iter=max_iter,
+                                               ftol=ftol, xtol=xtol)
     ok = bool(np.all(np.isfinite(p)))
     theta = np.exp(p)
     if not ok:
         return result("failed", False, message, np.array(start.as_tuple()), math.nan, math.nan,
-                      nfev, n_outer)
-    prob.set_starts(theta)
-    r = prob.residuals(theta[None])[0]
+                      nfev)
     return result("converged", True, message, theta, float(0.5 * r @ r),
-                  float(np.sqrt(np.mean(r * r))), nfev, n_outer)
+                  float(np.sqrt(np.mean(r * r))), nfev)
 
 
 def identify2_setup(setup: ControllerSetup, data: SIData, *,
@@ -330,7 +367,6 @@ def segment_errors2(theta: Theta2 | Theta2Like, data: SIData, *, area: float, dt
         return np.empty((0, seg.y.shape[1]))
     prob = _Problem(y, u, seg, dt=float(dt), f=float(q_int_air_fraction),
                     noise=noise or KalmanNoise())
-    prob.set_starts(th)
     return seg.y - prob.simulate(th[None])[0]
 
 

@@ -37,10 +37,12 @@ from typing import Any
 
 import numpy as np
 
+from semantic_mpc.control.rc2 import response_batch
 from semantic_mpc.control.statespace import LinearModel
 from semantic_mpc.errors import ValidationError
 
-__all__ = ["KalmanNoise", "MassKalmanFilter", "filter_window"]
+__all__ = ["KalmanNoise", "MassKalmanFilter", "filter_window", "stationary_filter_batch",
+           "stationary_gain_batch"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -252,3 +254,69 @@ def filter_window(ad: np.ndarray, w: np.ndarray, y: np.ndarray, *,
     xs[:, 1] = out1
     nus[:] = nu_l
     return xs, nus
+
+
+def stationary_gain_batch(ad: np.ndarray, noise: KalmanNoise | None = None, *,
+                          iterations: int = 40) -> np.ndarray:
+    """Stationary Kalman gains (P, 2) of batched two-state models ``ad`` (P, 2, 2) with
+    ``c = [1, 0]``: the prior covariance from the filter DARE ``S = a S a' - a S c' (c S c' +
+    R)^-1 c S a' + Q``, solved by the structure-preserving doubling algorithm (quadratic
+    convergence: ``a^(2^k)``; 40 doublings cover poles up to 1 - 1e-12), and ``K = S c' / (c S
+    c' + R)``."""
+    n_ = noise or KalmanNoise()
+    ad = np.asarray(ad, dtype=float)
+    p = ad.shape[0]
+    eye = np.broadcast_to(np.eye(2), (p, 2, 2))
+    a_k = ad.transpose(0, 2, 1).copy()  # the control-form DARE with A = ad', B = c'
+    g_k = np.zeros((p, 2, 2))
+    g_k[:, 0, 0] = 1.0 / n_.sigma_y ** 2
+    h_k = np.zeros((p, 2, 2))
+    h_k[:, 0, 0] = n_.sigma_air ** 2
+    h_k[:, 1, 1] = n_.sigma_mass ** 2
+    for _ in range(iterations):
+        w_inv = _inv2(eye + g_k @ h_k)
+        a_w = a_k @ w_inv
+        at = a_k.transpose(0, 2, 1)
+        h_new = h_k + at @ h_k @ w_inv @ a_k
+        g_k = g_k + a_w @ g_k @ at
+        a_k = a_w @ a_k
+        done = np.max(np.abs(h_new - h_k)) <= 1e-14 * max(1.0, float(np.max(np.abs(h_new))))
+        h_k = 0.5 * (h_new + h_new.transpose(0, 2, 1))
+        if done:
+            break
+    s00 = h_k[:, 0, 0]
+    return h_k[:, :, 0] / (s00 + n_.sigma_y ** 2)[:, None]
+
+
+def _inv2(m: np.ndarray) -> np.ndarray:
+    """Inverses of batched 2x2 matrices (P, 2, 2) by the adjugate."""
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+    out = np.empty_like(m)
+    out[:, 0, 0] = m[:, 1, 1]
+    out[:, 1, 1] = m[:, 0, 0]
+    out[:, 0, 1] = -m[:, 0, 1]
+    out[:, 1, 0] = -m[:, 1, 0]
+    return out / det[:, None, None]
+
+
+def stationary_filter_batch(ad: np.ndarray, w: np.ndarray, y: np.ndarray, gain: np.ndarray
+                            ) -> np.ndarray:
+    """The stationary filter over a window for batched models, as linear filters (C speed).
+
+    ``ad`` (P, 2, 2), ``w`` (P, N, 2) the input increments of each step, ``y`` (N,) finite
+    measurements, ``gain`` (P, 2). Starts at ``[y0, y0]``; returns the posterior states
+    (P, N, 2). The recursion ``x[n+1] = F x[n] + g[n]`` with ``F = (I - K c) ad`` and
+    ``g[n] = (I - K c) w[n] + K y[n+1]`` runs as linear filters
+    (:func:`semantic_mpc.control.rc2.response_batch`)."""
+    ad = np.asarray(ad, dtype=float)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    p, n = ad.shape[0], y.size
+    m = np.zeros((p, 2, 2))
+    m[:, 0, 0] = 1.0 - gain[:, 0]
+    m[:, 1, 0] = -gain[:, 1]
+    m[:, 1, 1] = 1.0
+    f = m @ ad
+    src = np.empty((p, n, 2))
+    src[:, 0, :] = y[0]
+    src[:, 1:, :] = w[:, :-1, :] @ m.transpose(0, 2, 1) + gain[:, None, :] * y[None, 1:, None]
+    return response_batch(f, src)

@@ -55,6 +55,7 @@ __all__ = [
     "discretise2",
     "equivalent_1r1c",
     "inputs_matrix",
+    "response_batch",
     "setup_model",
     "simulate2",
     "two_state_model",
@@ -265,4 +266,25 @@ def inputs_matrix(*, t_amb: Any, q_hvac: Any, q_int: Any, solar: Any, area: floa
         else:
             raise ValidationError(f"{name}: expected {n} values, got {arr.size}")
     out[:, 2] *= float(area)
+    return out
+
+
+def response_batch(f: np.ndarray, src: np.ndarray) -> np.ndarray:
+    """``x[n] = f x[n-1] + src[n]``, ``x[-1] = 0``, for batched 2x2 ``f`` (P, 2, 2) and inputs
+    ``src`` (P, N, 2); returns ``x`` (P, N, 2). Runs as linear filters (``scipy.signal.lfilter``
+    on ``adj(I - f z^-1) / det(I - f z^-1)``: the FIR numerators in numpy, one IIR call per
+    model), i.e. at C speed over long windows."""
+    from scipy.signal import lfilter
+
+    p, n = src.shape[0], src.shape[1]
+    s0, s1 = src[:, :, 0], src[:, :, 1]
+    v = np.empty((p, 2, n))
+    v[:, 0, :] = s0
+    v[:, 1, :] = s1
+    v[:, 0, 1:] += -f[:, 1, 1, None] * s0[:, :-1] + f[:, 0, 1, None] * s1[:, :-1]
+    v[:, 1, 1:] += f[:, 1, 0, None] * s0[:, :-1] - f[:, 0, 0, None] * s1[:, :-1]
+    out = np.empty((p, n, 2))
+    for i in range(p):
+        den = [1.0, -(f[i, 0, 0] + f[i, 1, 1]), f[i, 0, 0] * f[i, 1, 1] - f[i, 0, 1] * f[i, 1, 0]]
+        out[i] = lfilter([1.0], den, v[i], axis=-1).T
     return out
