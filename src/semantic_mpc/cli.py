@@ -16,6 +16,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from semantic_mpc._version import __version__
+from semantic_mpc.choices import ZONE_MODELS
 from semantic_mpc.errors import SemanticMPCError
 
 __all__ = ["main", "build_parser", "BENCHMARKS"]
@@ -72,6 +73,10 @@ def _cmd_doctor(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     names = list(BENCHMARKS) if args.name == "all" else [args.name]
+    if args.model is not None and args.name != "si":
+        from semantic_mpc.errors import ConfigError
+
+        raise ConfigError(f"--model: applies to 'bench si' only, not to {args.name!r}")
     results: dict[str, object] = {}
     for name in names:
         try:
@@ -81,7 +86,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                 logging.getLogger(__name__).warning("benchmark %s unavailable: %s", name, exc)
                 continue
             raise
-        results[name] = func()
+        kwargs = {"model": args.model} if args.model is not None and name == "si" else {}
+        results[name] = func(**kwargs)
     out = results[names[0]] if len(names) == 1 else results
     if args.json:
         print(json.dumps(out))
@@ -107,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="run a benchmark and print its JSON result")
     p.add_argument("name", choices=[*BENCHMARKS, "all"])
     p.add_argument("--json", action="store_true", help="print compact JSON")
+    p.add_argument("--model", choices=ZONE_MODELS, default=None,
+                   help="zone model of 'bench si' (default 1r1c)")
     p.set_defaults(func=_cmd_bench)
 
     for module in _COMMAND_MODULES:

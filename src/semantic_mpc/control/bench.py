@@ -14,7 +14,9 @@ of do-mpc and AgentLib-MPC). Every peer must reach our optimum within 1e-6 relat
 :class:`~semantic_mpc.errors.SolverError` is raised.
 
 ``run_si`` fits θ on 2016 samples (7 days) simulated by the 1R1C model with known θ plus
-process noise, from a perturbed start, and checks the relative error.
+process noise, from a perturbed start, and checks the relative error; ``run_si(model='2state')``
+does the same for the two-state model (:mod:`semantic_mpc.control.identification2`) on its
+N_c-step error.
 """
 
 from __future__ import annotations
@@ -366,8 +368,21 @@ def si_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
             "solar": w["ghi"], "area": setup.floor_area}
 
 
-def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0) -> dict[str, float | int]:
-    """SI benchmark: median fit time [ms] on ``n_samples`` and the worst relative θ error."""
+def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0,
+           model: str = "1r1c") -> dict[str, float | int | str]:
+    """SI benchmark: median fit time [ms] on ``n_samples`` and the worst relative θ error.
+
+    ``model='1r1c'``: the paper's one-step fit of θ (:func:`si_dataset`), within 2 %.
+    ``model='2state'``: the two-state multi-step fit over N_c = 96 steps with filter-estimated
+    mass starts (:func:`si2_dataset`: 0.01 K process and 0.05 K sensor noise), from three
+    starts 0.5-2x off, each parameter within 5 % of the truth; also reports the CPU time
+    (``si_cpu_p50_ms``: on a shared machine wall time includes waiting for a core).
+    """
+    from semantic_mpc.choices import ZONE_MODELS, check_choice
+
+    check_choice(model, ZONE_MODELS, name="model")
+    if model == "2state":
+        return _run_si2(n_samples=n_samples, repeats=repeats, seed=seed)
     from semantic_mpc.control.identification import identify
 
     truth = np.array(THETA_BESTEST)
@@ -387,6 +402,51 @@ def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0) -> dict[s
         raise SolverError(f"bench si: θ recovered only within {err:.3g} (> 0.02)")
     return {"n_samples": n_samples, "si_p50_ms": round(float(np.median(times)) * 1e3, 4),
             "theta_rel_err": err}
+
+
+#: tolerance of the two-state benchmark: every parameter of θ2 within 5 % of the truth
+SI2_TOLERANCE = 0.05
+
+
+def _run_si2(*, n_samples: int, repeats: int, seed: int) -> dict[str, float | int | str]:
+    from semantic_mpc.control.identification import SIData
+    from semantic_mpc.control.identification2 import identify2, window_rmse2
+
+    truth = np.array(THETA2_BESTEST)
+    d = si2_dataset(n_samples=n_samples, seed=seed)
+    f = float(d.pop("q_int_air_fraction"))
+    area = float(d.pop("area"))
+    for k in ("t_mass", "t_air"):
+        d.pop(k)
+    data = SIData(**d)
+    kw = dict(lower=truth * 0.1, upper=truth * 10.0, data=data, area=area, dt=DT,
+              horizon=N_C, q_int_air_fraction=f)
+    starts = [truth * np.array(s) for s in ([1.5, 0.7, 1.4, 2.0, 0.6, 1.5, 0.7],
+                                            [0.7, 1.5, 0.7, 0.5, 1.6, 0.6, 1.4],
+                                            [1.2] * 7)]
+    identify2(theta0=starts[0], **kw)  # warm-up: imports (scipy.signal) and first calls
+    times, cpu, errs, nfev = [], [], [], []
+    res = None
+    for i in range(repeats):
+        c0 = _time.process_time()
+        res = identify2(theta0=starts[i % len(starts)], **kw)
+        cpu.append(_time.process_time() - c0)
+        if not res.success:
+            raise SolverError(f"bench si --model 2state: identification failed: {res.message}")
+        times.append(res.time)
+        nfev.append(res.nfev)
+        errs.append(float(np.max(np.abs(np.array(res.theta2.as_tuple()) / truth - 1))))
+    err = max(errs)
+    if err > SI2_TOLERANCE:
+        raise SolverError(f"bench si --model 2state: θ2 recovered only within {err:.3g} "
+                          f"(> {SI2_TOLERANCE})")
+    assert res is not None
+    rmse_truth = window_rmse2(truth, data, area=area, dt=DT, horizon=N_C, q_int_air_fraction=f)
+    return {"model": "2state", "n_samples": n_samples, "horizon": N_C,
+            "si_p50_ms": round(float(np.median(times)) * 1e3, 4),
+            "si_cpu_p50_ms": round(float(np.median(cpu)) * 1e3, 4),
+            "nfev_p50": int(np.median(nfev)), "theta_rel_err": err,
+            "rmse_fit": round(res.rmse, 5), "rmse_truth": round(rmse_truth, 5)}
 
 
 #: A BESTEST 600-like two-state θ2 (r_a, r_am, r_m [K/W], c_a, c_m [J/K], alpha_a, alpha_m
