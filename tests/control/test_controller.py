@@ -240,3 +240,92 @@ def test_horizon_from_a_forecast_frame_names_what_is_missing():
         Horizon.from_forecast(setup, fc.drop(columns="price"))
     with pytest.raises(ValidationError, match=r"forecast: 5 rows, the horizon needs N_c=24"):
         Horizon.from_forecast(setup, fc.iloc[:5])
+
+
+def _two_state_setup(theta2, **kw):
+    lo = tuple(v * 0.2 for v in theta2)
+    hi = tuple(v * 5.0 for v in theta2)
+    return _small_setup(model="2state", theta2_0=tuple(theta2), theta2_lower=lo,
+                        theta2_upper=hi, q_int_air_fraction=0.6, **kw)
+
+
+def _loop2(ctrl, setup, truth2, n_steps, *, seed=0, start=0, x=None, history=None, total=None):
+    """Like _loop against a two-state 'truth' (states x = (air, mass))."""
+    from semantic_mpc.control.rc2 import discretise2
+
+    n_c = setup.n_c
+    total = n_steps if total is None else total
+    w = synthetic_july(total + n_c + 1, seed=seed)
+    idx = pd.date_range(START, periods=len(w["t_amb"]), freq=pd.Timedelta(seconds=setup.dt))
+    lo = np.where((idx.hour >= 8) & (idx.hour < 18), 21.0, 17.0)
+    hi = np.where((idx.hour >= 8) & (idx.hour < 18), 27.0, 32.0)
+    ad, gd = discretise2(truth2, setup.dt, q_int_air_fraction=0.6)
+    hist = history or ArrayHistory(total, len(setup.actuators), w)
+    x = np.array([26.0, 25.0]) if x is None else x
+    decisions = []
+    for k in range(start, n_steps):
+        hist.t_zone[k] = x[0]
+        sl = slice(k, k + n_c)
+        hz = Horizon(t_amb=w["t_amb"][sl], solar=w["ghi"][sl], q_int=w["q_int"][sl],
+                     price=w["price"][sl], t_lower=lo[k + 1:k + 1 + n_c],
+                     t_upper=hi[k + 1:k + 1 + n_c])
+        now = Disturbance(t_amb=float(w["t_amb"][k]), solar=float(w["ghi"][k]),
+                          q_int=float(w["q_int"][k]))
+        dec = ctrl.step(k=k, time=idx[k], t_zone=float(x[0]), horizon=hz, now=now,
+                        history=hist)
+        decisions.append(dec)
+        hist.u[k] = dec.u
+        q = float(dec.u @ ctrl.gain)
+        x = ad @ x + gd @ np.array([q, w["t_amb"][k], w["q_int"][k] * setup.floor_area,
+                                    w["ghi"][k]])
+    return decisions, x, hist
+
+
+def test_two_state_controller_filters_the_mass_and_identifies():
+    from semantic_mpc.control.bench import THETA2_BESTEST
+
+    truth = np.array(THETA2_BESTEST)
+    prior = truth * np.array([1.3, 0.7, 1.2, 1.5, 0.6, 1.2, 0.8])
+    setup = _two_state_setup(prior)
+    ctrl = MPCController(setup, options=MPCControllerOptions(si_mode="event"))
+    assert ctrl.mpc.nx == 2 and ctrl.kf is not None
+    decs, x_end, _ = _loop2(ctrl, setup, truth, n_steps=setup.n_s + 60)
+    assert all(d.mpc is not None and d.mpc.success for d in decs)
+    assert ctrl.policy.n_accepted >= 1
+    # the filter tracks the unmeasured mass of the truth, and after the fit the one-step
+    # innovations are small
+    assert abs(ctrl.kf.x[1] - x_end[1]) < 0.5
+    tail = [d.rmse for d in decs[-10:] if np.isfinite(d.rmse)]
+    assert tail and max(tail) < 0.05
+    # the trace's theta is the steady-state 1R1C equivalent of theta2 in force
+    from semantic_mpc.control.rc2 import equivalent_1r1c
+
+    assert decs[-1].theta == pytest.approx(equivalent_1r1c(ctrl.theta2).as_tuple())
+
+
+def test_two_state_controller_resumes_bit_identically():
+    from semantic_mpc.control.bench import THETA2_BESTEST
+
+    truth = np.array(THETA2_BESTEST)
+    setup = _two_state_setup(truth * 1.2)
+    opts = MPCControllerOptions(si_mode="periodic", period_h=1.0, back_off="horizon:0.9",
+                                move_penalty=0.002)
+    n = setup.n_s + 40
+    cut = setup.n_s + 20
+    # the loop's contract: a run restores its own state at each checkpoint, and a run resumed
+    # from that checkpoint continues bit-identically
+    first = MPCController(setup, options=opts)
+    _, x_cut, hist = _loop2(first, setup, truth, cut, total=n)
+    saved = json.dumps(first.state())
+    first.restore(json.loads(saved))
+    whole, _, _ = _loop2(first, setup, truth, n, start=cut, x=x_cut.copy(),
+                         history=hist, total=n)
+    resumed = MPCController(setup, options=opts)
+    resumed.restore(json.loads(saved))
+    _, x_cut2, hist2 = _loop2(MPCController(setup, options=opts), setup, truth, cut, total=n)
+    rest, _, _ = _loop2(resumed, setup, truth, n, start=cut, x=x_cut2, history=hist2, total=n)
+    assert np.array_equal(x_cut, x_cut2)
+    for a, b in zip(whole, rest, strict=True):
+        assert np.array_equal(a.u, b.u)
+        assert a.theta == b.theta and a.si == b.si
+    assert any(d.si for d in rest)

@@ -248,7 +248,22 @@ class MPCController:
         setup = self.options.apply(setup)
         self.setup = setup
         o = self.options
-        self.mpc = EconomicMPC(setup, options=mpc_options or _mpc_options(setup))
+        self.two_state = setup.model == "2state"
+        self.kf: Any = None
+        self.theta2: np.ndarray | None = None
+        if self.two_state:
+            from semantic_mpc.control.kalman import MassKalmanFilter
+            from semantic_mpc.control.rc2 import setup_model
+
+            if setup.theta2_0 is None:
+                raise ConfigError(f"{setup.zone}: the two-state model needs theta2_0 and its "
+                                  f"bounds in the setup (derived from the graph's envelope)")
+            self.theta2 = np.array(setup.theta2_0, dtype=float)
+            lm = setup_model(setup, self.theta2)
+            self.mpc = EconomicMPC(setup, options=mpc_options or _mpc_options(setup), model=lm)
+            self.kf = MassKalmanFilter(lm)
+        else:
+            self.mpc = EconomicMPC(setup, options=mpc_options or _mpc_options(setup))
         kw: dict[str, Any] = {"mode": o.si_mode, "objective": o.si_objective}
         if o.margin is not None:
             kw["margin"] = float(o.margin)
@@ -256,7 +271,12 @@ class MPCController:
             kw["period_hours"] = float(o.period_h)
         if o.si_start_h is not None:
             kw["min_samples"] = min(setup.n_s, max(2, setup.steps(o.si_start_h * 3600.0)))
-        self.policy = SIPolicy(setup, **kw)
+        if self.two_state:
+            from semantic_mpc.control.policy2 import TwoStateSIPolicy
+
+            self.policy: SIPolicy = TwoStateSIPolicy(setup, **kw)
+        else:
+            self.policy = SIPolicy(setup, **kw)
         self.fallback = RuleBasedController(setup, mode="setback")
         self.guard = SensorGuard(sensor=setup.sensors.get("temperature", "t_zone"),
                                  dt=setup.dt, rules=sensor_rules)
@@ -264,7 +284,7 @@ class MPCController:
         self.n_t = setup.n_t
         self.n_s = setup.n_s
         self.gain = self.mpc.gain
-        self.theta = np.array(self.policy.theta.as_tuple(), dtype=float)
+        self.theta = self._theta3()
         self._disc = discretise(self.theta, setup.dt)
         self._fallback_steps = max(0, int(round(o.fallback_plan_h * 3600.0 / setup.dt)))
         self._errors = np.full(self.n_t, np.nan)  # ring buffer of one-step errors
@@ -280,6 +300,41 @@ class MPCController:
         self.n_fallback = 0
 
     # -- model helpers ---------------------------------------------------------------------
+    def _theta3(self) -> np.ndarray:
+        """θ in force as the 1R1C triple (the two-state model's steady-state equivalent)."""
+        if self.theta2 is not None:
+            from semantic_mpc.control.rc2 import equivalent_1r1c
+
+            return np.array(equivalent_1r1c(self.theta2).as_tuple(), dtype=float)
+        return np.array(self.policy.theta.as_tuple(), dtype=float)
+
+    def _set_theta2(self, theta2: Any) -> None:
+        """Put θ2 in force: the MPC's and the filter's model."""
+        from semantic_mpc.control.rc2 import setup_model
+
+        self.theta2 = np.array(theta2, dtype=float)
+        lm = setup_model(self.setup, self.theta2)
+        self.mpc.set_model(lm)
+        self.kf.set_model(lm)
+        self.theta = self._theta3()
+        self._disc = discretise(self.theta, self.setup.dt)
+
+    def _advance(self, t0: float, u: np.ndarray, now: Disturbance) -> float:
+        """The predicted zone temperature at the next step start; the two-state model's filter
+        is advanced over the step (its prior is the prediction)."""
+        if self.kf is None:
+            return self._predict1(t0, u, now)
+        if not self.kf.initialised:
+            if not math.isfinite(t0):
+                return math.nan
+            self.kf.initialise(float(t0))
+        x = self.kf.predict(self.gain * u, [now.t_amb, now.q_int * self.setup.floor_area,
+                                            now.solar])
+        return float(self.mpc.model.c[0] @ x)
+
+    def _state_now(self, t_zone: float) -> np.ndarray:
+        return np.array([t_zone]) if self.kf is None else self.kf.x.copy()
+
     def _predict1(self, t0: float, u: np.ndarray, now: Disturbance) -> float:
         d, th = self._disc, self.theta
         q = float(self.gain @ u) + now.q_int * self.setup.floor_area + th[2] * now.solar
@@ -311,6 +366,17 @@ class MPCController:
     def _reset_errors(self, data: SIData) -> None:
         """Recompute the last N_t one-step errors with the θ in force from ``data``."""
         tail = data.tail(self.n_t + 1) if len(data) > self.n_t else data
+        if self.theta2 is not None:
+            from semantic_mpc.control.identification2 import segment_errors2
+
+            # the filter over the whole window (its lead-in), the last N_t innovations kept
+            e2 = segment_errors2(self.theta2, data, area=self.setup.floor_area, dt=self.setup.dt,
+                                 horizon=1, q_int_air_fraction=self.setup.q_int_air_fraction)
+            self._errors[:] = np.nan
+            if e2.size:
+                self._errors[-min(e2.size, self.n_t):] = e2[-self.n_t:, 0]
+            self._pos = 0
+            return
         t = tail.t_zone
         d, th = self._disc, self.theta
         pred = d.a * t[:-1] + d.b * (tail.t_amb[:-1] / th[0] + tail.q_hvac[:-1]
@@ -359,7 +425,10 @@ class MPCController:
             est = chk.value if math.isfinite(chk.value) else math.nan
             out = self._fall_back(k, time, est, out, status="bad-measurement", why=why,
                                   use_plan=False)
-            self._pred_next = self._predict1(est, out.u, now) if math.isfinite(est) else math.nan
+            if self.kf is not None and self.kf.initialised:
+                self.kf.update(math.nan)
+            self._pred_next = (self._advance(est, out.u, now) if math.isfinite(est)
+                               or self.kf is not None else math.nan)
             out.pred_1 = self._pred_next
             out.theta = (float(self.theta[0]), float(self.theta[1]), float(self.theta[2]))
             self._last_u = out.u
@@ -373,6 +442,8 @@ class MPCController:
             self._pos = (self._pos + 1) % self.n_t
             self._n_err += 1
             self.mpc.record_error(err)
+        if self.kf is not None:  # the filter's correction with the reading (if it is good)
+            self.kf.update(math.nan if chk.fault else t_zone)
         if self.mpc.options.backoff_mode == "horizon":
             self._track_horizon_errors(t_zone, good=not chk.fault)
         rmse = self._rmse()
@@ -382,7 +453,9 @@ class MPCController:
         out.si_eligible = k >= p.n_min and p.mode != "never"
         if history is not None and p.needs_window(k, rmse):
             data = self._si_data(history, k)
-            dec = p.decide(k, data)
+            # the two-state trigger is on the live filter's innovations (a window re-run would
+            # start its filter cold)
+            dec = p.decide(k, data, rmse=rmse if self.kf is not None else None)
             out.si_event = dec
             out.rmse = dec.rmse if math.isfinite(dec.rmse) else rmse
             if dec.triggered:
@@ -392,8 +465,11 @@ class MPCController:
                     self.n_si_failures += 1
             if dec.accepted:
                 out.si_accepted = True
-                self.theta = np.array(dec.theta.as_tuple(), dtype=float)
-                self._disc = discretise(self.theta, self.setup.dt)
+                if self.theta2 is not None:
+                    self._set_theta2(dec.theta.as_tuple())
+                else:
+                    self.theta = np.array(dec.theta.as_tuple(), dtype=float)
+                    self._disc = discretise(self.theta, self.setup.dt)
                 self._reset_errors(data)
         if p.mode in ("event", "event-relative"):
             thr = p.current_threshold(k)
@@ -403,7 +479,8 @@ class MPCController:
             res = self.mpc.solve(t_zone0=t_zone, t_amb=horizon.t_amb, solar=horizon.solar,
                                  q_int=horizon.q_int, price=horizon.price,
                                  t_lower=horizon.t_lower, t_upper=horizon.t_upper,
-                                 theta=self.theta,
+                                 theta=None if self.kf is not None else self.theta,
+                                 x0=None if self.kf is None else self.kf.x,
                                  u_prev=self._last_u if self.mpc.options.move_penalty > 0
                                  else None)
         except ValidationError as exc:  # an implausible forecast: a fault like a failed solve
@@ -426,7 +503,7 @@ class MPCController:
                 why = f"MPC {res.status}: {res.message}"
             out = self._fall_back(k, time, t_zone, out, status="solver-failed", why=why)
         u = out.u
-        self._pred_next = self._predict1(t_zone, u, now)
+        self._pred_next = self._advance(t_zone, u, now)
         out.pred_1 = self._pred_next
         out.theta = (float(self.theta[0]), float(self.theta[1]), float(self.theta[2]))
         self._last_u = u
@@ -443,7 +520,7 @@ class MPCController:
             q = self.gain * u
             w = model.e @ np.array([now.t_amb, now.q_int * self.setup.floor_area, now.solar])
         self.mpc.horizon_errors.update(a=model.a, b=model.b, c=model.c, q=q, w=w,
-                                       y=y if good else math.nan, x_now=np.array([y]))
+                                       y=y if good else math.nan, x_now=self._state_now(y))
 
     def _fall_back(self, k: int, time: datetime, t_zone: float, out: ControlDecision, *,
                    status: str, why: str, use_plan: bool = True) -> ControlDecision:
@@ -491,6 +568,8 @@ class MPCController:
                 "n_si": self.n_si, "n_solver_failures": self.n_solver_failures,
                 "n_fallback": self.n_fallback, "n_si_failures": self.n_si_failures,
                 "guard": self.guard.state(),
+                "theta2": None if self.theta2 is None else self.theta2.tolist(),
+                "kf": None if self.kf is None else self.kf.state(),
                 "policy": self.policy.state(), "mpc": self.mpc.state(),
                 "fallback": self.fallback.state()}
 
@@ -520,7 +599,13 @@ class MPCController:
         self.policy.restore(state["policy"])
         self.mpc.restore(state["mpc"])
         self.fallback.restore(state["fallback"])
-        self.policy.theta = Theta.from_sequence(self.theta)
+        if self.theta2 is not None:
+            self.theta2 = np.asarray(state["theta2"], dtype=float)
+            self.kf.set_model(self.mpc.model)
+            self.kf.restore(state["kf"])
+            self.policy.theta = self.policy._theta_from(self.theta2)
+        else:
+            self.policy.theta = Theta.from_sequence(self.theta)
 
 
 def _f(x: float) -> float | None:

@@ -440,6 +440,24 @@ class SIPolicy:
         return window_rmse(theta, data, area=self.setup.floor_area, dt=self.setup.dt,
                            objective=self.objective, horizon=self.horizon)
 
+    def _identify(self, data: SIData) -> SIResult:
+        """One identification on ``data`` from the θ in force (subclasses fit other models)."""
+        return identify(theta0=self.theta, lower=self.setup.theta_lower,
+                        upper=self.setup.theta_upper, **data.arrays(),
+                        area=self.setup.floor_area, dt=self.setup.dt, objective=self.objective,
+                        horizon=self.horizon if self.objective == "multi-step" else None)
+
+    def _compare_window(self, window: SIData, trig_win: SIData | None) -> SIData | None:
+        """The data a fit is compared on with the θ in force (the trigger window)."""
+        return trig_win
+
+    def _theta_of(self, res: SIResult) -> Any:
+        """The fitted parameters of ``res`` in this policy's θ type."""
+        return res.theta
+
+    def _theta_from(self, values: Any) -> Any:
+        return Theta.from_sequence(values)
+
     def current_threshold(self, k: int) -> float:
         """The RMSE [K] above which the policy fires at step ``k`` (inf when it cannot)."""
         if self.mode == "event":
@@ -499,7 +517,7 @@ class SIPolicy:
         """Restore a :meth:`state` (on a policy built with the same setup and options)."""
         for n in self._STATE:
             setattr(self, n, state[n.lstrip("_")])
-        self.theta = Theta.from_sequence(state["theta"])
+        self.theta = self._theta_from(state["theta"])
 
     @property
     def counts(self) -> dict[str, float]:
@@ -507,14 +525,17 @@ class SIPolicy:
                 "rejected": self.n_rejected, "failed": self.n_failed, "si_time": self.si_time}
 
     # -- decision ----------------------------------------------------------------------------
-    def decide(self, k: int, window: SIData) -> SIDecision:
+    def decide(self, k: int, window: SIData, *, rmse: float | None = None) -> SIDecision:
         """Decide at step ``k`` given the measured history ``window`` (oldest first, at least
-        the last N_s+1 samples; the last sample is the current one, its inputs unused)."""
+        the last N_s+1 samples; the last sample is the current one, its inputs unused).
+        ``rmse`` [K]: the caller's running RMSE of the last N_t one-step errors (a filter's
+        innovations), used instead of recomputing it on the window when given and finite."""
         n = len(window)
+        given = rmse if rmse is not None and math.isfinite(rmse) else None
         rmse = math.nan
         trig_win = window.tail(self.n_t + 1) if n >= self.n_t + 1 else None
         if trig_win is not None and self.mode != "never":
-            rmse = self._rmse(self.theta, trig_win)
+            rmse = self._rmse(self.theta, trig_win) if given is None else given
             # event-relative: measure the reference on fresh data after a fit
             if (self.mode == "event-relative" and self._last_fit_k is not None
                     and self.reference is None and k - self._last_fit_k >= self.n_t):
@@ -543,17 +564,16 @@ class SIPolicy:
         self._last_si_k = k
         t0 = _time.perf_counter()
         si_win = window.tail(self.n_s + 1)
-        res = identify(theta0=self.theta, lower=self.setup.theta_lower,
-                       upper=self.setup.theta_upper, **si_win.arrays(),
-                       area=self.setup.floor_area, dt=self.setup.dt, objective=self.objective,
-                       horizon=self.horizon if self.objective == "multi-step" else None)
+        res = self._identify(si_win)
         accepted = False
         if not res.success:
             self.n_failed += 1
             reason += f"; SI failed: {res.message}"
         else:
-            old = self._fit_rmse(self.theta, trig_win) if trig_win is not None else math.inf
-            new = self._fit_rmse(res.theta, trig_win) if trig_win is not None else 0.0
+            cmp_win = self._compare_window(window, trig_win)
+            old = self._fit_rmse(self.theta, cmp_win) if cmp_win is not None else math.inf
+            new = (self._fit_rmse(self._theta_of(res), cmp_win) if cmp_win is not None
+                   else 0.0)
             if math.isfinite(old) and not new <= old:
                 self.n_rejected += 1
                 reason += f"; fit rejected ({new:.3f} K > {old:.3f} K on the trigger window)"
@@ -564,7 +584,7 @@ class SIPolicy:
             else:
                 accepted = True
                 self.n_accepted += 1
-                self.theta = res.theta
+                self.theta = self._theta_of(res)
                 self._last_fit_k = k
                 self.reference = None
                 self._ref_k = None

@@ -28,6 +28,7 @@ from semantic_mpc.choices import (
     SI_MODES,
     SI_OBJECTIVES,
     SOLAR_INPUTS,
+    ZONE_MODELS,
     check_choice,
 )
 from semantic_mpc.control.rbc import RBCConfig
@@ -54,6 +55,8 @@ class MPCControllerOptions:
         one side (None = back_off); all None = the graph's back-off.
     penalty_lower / penalty_upper: slack penalties [EUR/(K h)]; None = the graph's.
     move_penalty: move suppression [EUR/kW of change]; None = the graph's.
+    model: the zone model, "1r1c" (the paper's) or "2state" (air + mass with a Kalman filter);
+        None = the graph's (``ControllerSetup.model``).
     si_start_h: hours of data before the first identification may run (capped at the
         identification horizon N_s, which is the default: the paper's).
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
@@ -77,6 +80,7 @@ class MPCControllerOptions:
     penalty_upper: float | None = None
     move_penalty: float | None = None
     si_start_h: float | None = None
+    model: str | None = None
     forecast_mode: str = "perfect"
     forecast_seed: int | None = None
     command_mode: str = "power"
@@ -93,6 +97,8 @@ class MPCControllerOptions:
             changes["penalty_upper"] = float(self.penalty_upper)
         if self.move_penalty is not None:
             changes["move_penalty"] = float(self.move_penalty)
+        if self.model is not None:
+            changes["model"] = self.model
         b, lo, hi = self.back_off, self.back_off_lower, self.back_off_upper
         if isinstance(b, str):
             mode, _, q = b.partition(":")
@@ -131,6 +137,7 @@ _MPC_CHOICES: dict[str, tuple[str, ...]] = {
     "solar_input": SOLAR_INPUTS, "capacity_mode": CAPACITY_MODES, "si_mode": SI_MODES,
     "si_objective": SI_OBJECTIVES, "forecast_mode": FORECAST_MODES,
     "command_mode": COMMAND_MODES,
+    "model": ZONE_MODELS,
 }
 _MPC_NUMBERS = {"threshold": True, "margin": False, "period_h": True, "back_off_lower": False,
                 "back_off_upper": False, "penalty_lower": False, "penalty_upper": False,
