@@ -98,3 +98,44 @@ def test_forecast_from_the_generated_graph(bestest_ttl: Path) -> None:
     assert df["solar"].max() <= 2 * 0.789 * 6.0 * 1100.0 and df["solar"].max() > 500
     assert np.all(df["solar"].to_numpy() >= 0)
     assert df.index[0] == pd.Timestamp("2018-07-02T06:00Z")
+
+
+def test_two_state_theta0_from_the_graph_is_sane_and_inside_its_bounds(
+        bestest_ttl: Path) -> None:
+    from semantic_mpc.control.rc2 import Theta2, setup_model
+    from semantic_mpc.control.setup import THETA2_NAMES
+    from semantic_mpc.integration.envelope import FURNITURE_CAPACITY, H_IS, H_MS
+
+    store = open_graph_store("oxigraph::memory:")
+    store.load(bestest_ttl)
+    s = controller_setup(store, "BESTEST_case600", solar_input="ghi", model="2state")
+    store.close()
+    assert s.model == "2state"
+    assert s.theta2_0 is not None and s.theta2_lower is not None and s.theta2_upper is not None
+    for name, lo, x0, hi in zip(THETA2_NAMES, s.theta2_lower, s.theta2_0, s.theta2_upper,
+                                strict=True):
+        assert 0 < lo < x0 < hi, name
+        assert hi / lo <= 30.0, name  # bounds keep a short-data fit sane
+    th = dict(zip(THETA2_NAMES, s.theta2_0, strict=True))
+    b = s.breakdown["two_state"]
+    # hand calculation (ASHRAE 140 constructions, see test_envelope.py): the effective layers
+    # (plasterboard walls and roof, timber floor) give C_m = 63.6 x 9576 + 48 x 7980 +
+    # 48 x 19500 = 1928073.6 J/K; A_m = C_m^2 / sum A kappa^2 = 136.97 m2 of A_t = 171.6 m2
+    assert th["c_m"] == pytest.approx(C_EFFECTIVE_600 - 1206 * 129.6, rel=0.01)
+    assert b["a_m"] == pytest.approx(136.97, rel=0.01)
+    assert b["a_t"] == pytest.approx(171.6, rel=0.01)
+    assert th["r_am"] == pytest.approx(1 / (H_IS * b["a_t"]) + 1 / (H_MS * b["a_m"]))
+    # R_a: windows (12 m2 x 3.0) and 0.5 ach infiltration; R_m: H_op = 49.83 W/K opaque
+    assert th["r_a"] == pytest.approx(1 / (36.0 + UA_INF_600), rel=0.01)
+    h_em = 1 / (1 / 49.8264 - 1 / (H_MS * b["a_m"]))
+    assert th["r_m"] == pytest.approx(1 / h_em, rel=0.01)
+    assert th["c_a"] == pytest.approx(129.6 * (1206.0 + FURNITURE_CAPACITY), rel=1e-6)
+    assert th["alpha_a"] + th["alpha_m"] == pytest.approx(ALPHA_600, rel=1e-9)
+    assert 0.5 < s.q_int_air_fraction < 1.0
+    # the equivalent 1R1C has the same steady-state loss as the 1R1C's θ0 within 5 %
+    eq = Theta2.from_sequence(s.theta2_0).summary()
+    assert eq["r_w"] == pytest.approx(1.0 / (UA_600 + UA_INF_600), rel=0.05)
+    assert 600 < eq["tau_fast"] < 7200 and eq["tau_slow"] > 6 * 3600
+    model = setup_model(s)
+    assert model.b.shape == (2, len(s.actuators))
+    assert np.all(np.abs(np.linalg.eigvals(model.a)) < 1)

@@ -196,3 +196,21 @@ def test_duplicate_and_missing_windows() -> None:
         envelope_parameters(recs[:1], volume=10.0)
     with pytest.raises(ValidationError, match=r"elements: the zone has no adjacent elements"):
         envelope_parameters([], volume=10.0)
+
+
+def test_two_state_parameters_errors_name_the_problem() -> None:
+    from semantic_mpc.integration.envelope import two_state_parameters
+
+    windows = [e for e in bestest_records() if e.is_window]
+    with pytest.raises(ValidationError, match="no opaque element with an internal heat "
+                                              "capacity"):
+        two_state_parameters(windows, volume=129.6)
+    with pytest.raises(ValidationError, match="furniture_capacity: expected a non-negative"):
+        two_state_parameters(bestest_records(), volume=129.6, furniture_capacity=-1.0)
+    with pytest.raises(ValidationError, match="bounds_factor: expected 0 < lower"):
+        two_state_parameters(bestest_records(), volume=129.6, bounds_factor=(2.0, 5.0))
+    r = two_state_parameters(bestest_records(), volume=129.6, furniture_capacity=0.0,
+                             solar_input="windows")
+    assert r.theta0[3] == pytest.approx(AIR_DENSITY * AIR_SPECIFIC_HEAT * 129.6)
+    assert r.theta0[5] + r.theta0[6] == pytest.approx(1.0)  # α0 = 1 in 'windows' mode
+    assert r.lower[3] == pytest.approx(r.theta0[3])  # c_a: the air alone is the floor

@@ -419,8 +419,8 @@ def _run_si2(*, n_samples: int, repeats: int, seed: int) -> dict[str, float | in
     for k in ("t_mass", "t_air"):
         d.pop(k)
     data = SIData(**d)
-    kw = dict(lower=truth * 0.1, upper=truth * 10.0, data=data, area=area, dt=DT,
-              horizon=N_C, q_int_air_fraction=f)
+    kw: dict[str, Any] = dict(lower=truth * 0.1, upper=truth * 10.0, data=data, area=area,
+                              dt=DT, horizon=N_C, q_int_air_fraction=f)
     starts = [truth * np.array(s) for s in ([1.5, 0.7, 1.4, 2.0, 0.6, 1.5, 0.7],
                                             [0.7, 1.5, 0.7, 0.5, 1.6, 0.6, 1.4],
                                             [1.2] * 7)]

@@ -43,8 +43,8 @@ from semantic_mpc.control.rc2 import (
     THETA2_NAMES,
     Theta2,
     Theta2Like,
-    continuous_batch,
     as_theta2_array,
+    continuous_batch,
     equivalent_1r1c,
     inputs_matrix,
     response_batch,
@@ -103,7 +103,7 @@ def _segments(y: np.ndarray, u: np.ndarray, horizon: int) -> Segments:
     seg_y = y[idx + 1]
     ok = (np.isfinite(y[starts]) & np.isfinite(seg_y).all(axis=1)
           & np.isfinite(seg_u).all(axis=(1, 2)))
-    return Segments(starts=starts[ok], u=seg_u[ok], y=seg_y[ok], n_total=n_seg * h)
+    return Segments(starts=starts[ok], u=seg_u[ok], y=seg_y[ok], n_total=starts.size * h)
 
 
 class _Problem:
@@ -204,10 +204,11 @@ def _bounds(theta0: Any, lower: Any, upper: Any) -> tuple[np.ndarray, ...]:
         raise IdentificationError(str(exc)) from exc
     for i, nm in enumerate(THETA2_NAMES):
         if not lo[i] <= hi[i]:
-            raise IdentificationError(f"lower.{nm}: {lo[i]!r} is above upper.{nm} {hi[i]!r}")
+            raise IdentificationError(f"lower.{nm}: {float(lo[i])!r} is above upper.{nm} "
+                                     f"{float(hi[i])!r}")
         if not lo[i] > 0:
             raise IdentificationError(f"lower.{nm}: expected a positive bound (the fit is in "
-                                      f"log-parameters), got {lo[i]!r}")
+                                      f"log-parameters), got {float(lo[i])!r}")
     return th0, lo, hi
 
 

@@ -62,11 +62,17 @@ __all__ = [
     "AIR_SPECIFIC_HEAT",
     "DOOR_DEFAULT",
     "EFFECTIVE_DEPTH",
+    "FURNITURE_CAPACITY",
+    "H_IS",
+    "H_MS",
     "INSULATION_CONDUCTIVITY",
+    "THETA2_BOUNDS",
     "ElementRecord",
     "EnvelopeResult",
     "LayerRecord",
+    "TwoStateResult",
     "envelope_parameters",
+    "two_state_parameters",
 ]
 
 AIR_DENSITY = 1.2  # kg/m3
@@ -326,3 +332,158 @@ def envelope_parameters(elements: list[ElementRecord] | tuple[ElementRecord, ...
                           theta0=theta0, lower=lower, upper=upper, ua=ua_total,
                           capacity_mode=capacity_mode, solar_input=solar_input,
                           breakdown=breakdown)
+
+
+# -- the two-state model's θ2 0 (control.rc2) -----------------------------------------------------
+#: ISO 13790:2008, 7.2.2.2: coupling coefficient between the air node and the surface node,
+#: h_is = 3.45 W/(m2 K) per m2 of the internal surfaces (the standard takes A_t = 4.5 A_f; we
+#: use the areas the graph states)
+H_IS = 3.45
+#: ISO 13790:2008, 12.2.2: coupling coefficient between the mass node and the surface node,
+#: h_ms = 9.1 W/(m2 K) per m2 of the effective mass area A_m
+H_MS = 9.1
+#: Furniture and contents lumped with the air node: 12.6 kJ/(m3 K) per m3 of room volume, the
+#: furniture sensible heat capacity of the Building Research Institute of Japan's heat-load
+#: model (BRI-EES-House/heat_load_calc, furniture module: "furniture_sensible_capacity = 12.6
+#: kJ/m3 K"). Pass 0 for an empty room (ASHRAE 140's test cell has no furniture).
+FURNITURE_CAPACITY = 12.6e3  # J/(m3 K)
+#: bounds of θ2 as factors of θ2 0 (resistances, c_m, solar apertures); c_a between the air
+#: alone and ``C_A_UPPER`` times its θ2 0
+THETA2_BOUNDS = (0.2, 5.0)
+C_A_UPPER = 2.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class TwoStateResult:
+    """θ2 0 and bounds of the two-state model (tuples in the order of
+    ``control.setup.THETA2_NAMES``), the internal-gain split, and every intermediate figure."""
+
+    theta0: tuple[float, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    q_int_air_fraction: float
+    breakdown: dict[str, Any] = field(default_factory=dict)
+
+
+def two_state_parameters(elements: list[ElementRecord] | tuple[ElementRecord, ...], *,
+                         volume: float, air_change_rate: float | None = None,
+                         solar_input: str = "ghi",
+                         furniture_capacity: float = FURNITURE_CAPACITY,
+                         bounds_factor: tuple[float, float] = THETA2_BOUNDS) -> TwoStateResult:
+    """θ2 0 = (R_a, R_am, R_m, C_a, C_m, α_a, α_m) from the zone's elements, mapping ISO
+    13790:2008's 5R1C network onto the two-state model (control.rc2; its massless surface node
+    lumped with the air):
+
+    - mass node: ``C_m = sum kappa_i A_i`` with the effective (room-side) areal capacity
+      ``kappa_i`` of every adjacent opaque element (inner layers up to the first insulation
+      layer or 10 cm, as ``capacity_mode='effective'``; ISO 13790:2008 12.3.1.2 / ISO 13786),
+      and its effective area ``A_m = C_m^2 / sum A_i kappa_i^2`` (ISO 13790:2008 12.3.1.2);
+    - ``R_am = 1 / (h_is A_t) + 1 / (h_ms A_m)``: air - surface - mass in series (7.2.2.2,
+      12.2.2), ``A_t`` the sum of the zone's element areas;
+    - ``R_m = 1 / H_em``, ``H_em = 1 / (1 / H_op - 1 / (h_ms A_m))`` with ``H_op = sum U A``
+      of the exterior opaque elements (12.2.2: the opaque transmission is split so that the
+      mass-to-outside and mass-to-surface conductances in series give H_op);
+    - ``R_a = 1 / (H_w + H_ve)``: windows (``sum U A``) and infiltration ``rho c_p V n/3600``;
+    - air node: ``C_a = rho c_p V + furniture_capacity V`` (:data:`FURNITURE_CAPACITY`);
+    - solar: α0 (``sum g A`` in 'ghi' mode, 1 in 'windows' mode) split as ISO 13790:2008 Annex C
+      splits the solar gain, ``A_m / A_t`` to the mass node and the rest to the surface node
+      (here: the air): ``α_m = α0 A_m/A_t``, ``α_a = α0 (1 - A_m/A_t)``;
+    - internal gains: Annex C gives half to the air and splits the other half like the solar,
+      so the air's share is ``1 - 0.5 A_m / A_t`` (``q_int_air_fraction``).
+
+    Bounds: ``bounds_factor`` (default 0.2-5) times θ2 0 for the resistances, C_m and the
+    apertures; C_a from the air alone to :data:`C_A_UPPER` times its θ2 0. Raises
+    :class:`ValidationError` naming the element or argument.
+    """
+    if solar_input not in _SOLAR_MODES:
+        raise ValidationError(f"solar_input: expected one of {list(_SOLAR_MODES)}, got "
+                              f"{solar_input!r}")
+    if not (_finite(volume) and volume > 0):
+        raise ValidationError(f"volume: expected a positive zone volume in m3, got {volume!r}")
+    if air_change_rate is not None and not (_finite(air_change_rate) and air_change_rate >= 0):
+        raise ValidationError(f"air_change_rate: expected a non-negative rate in 1/h, got "
+                              f"{air_change_rate!r}")
+    if not (_finite(furniture_capacity) and furniture_capacity >= 0):
+        raise ValidationError(f"furniture_capacity: expected a non-negative capacity in "
+                              f"J/(m3 K), got {furniture_capacity!r}")
+    try:
+        f_lo, f_hi = (float(f) for f in bounds_factor)
+    except (TypeError, ValueError):
+        raise ValidationError(f"bounds_factor: expected (lower, upper), got "
+                              f"{bounds_factor!r}") from None
+    if not (0 < f_lo <= 1.0 <= f_hi and math.isfinite(f_hi)):
+        raise ValidationError(f"bounds_factor: expected 0 < lower <= 1 <= upper, got "
+                              f"{bounds_factor!r}")
+    elements = list(elements)
+    if not elements:
+        raise ValidationError("elements: the zone has no adjacent elements")
+    c_m = sum_ak2 = a_t = h_op = h_w = g_area = 0.0
+    rows = []
+    seen: set[str] = set()
+    for e in elements:
+        if e.iri in seen:
+            raise ValidationError(f"element {e.iri}: listed twice")
+        seen.add(e.iri)
+        _check(e)
+        area = float(e.area)  # type: ignore[arg-type]
+        a_t += area
+        if e.is_window:
+            h_w += float(e.u_value) * area  # type: ignore[arg-type]
+            g_area += float(e.g_value) * area  # type: ignore[arg-type]
+            continue
+        kappa, source, _ = _kappa(e, "effective")
+        c_m += kappa * area
+        sum_ak2 += area * kappa * kappa
+        if e.is_external:
+            h_op += float(e.u_value) * area  # type: ignore[arg-type]
+        rows.append({"iri": e.iri, "area": area, "kappa_effective": kappa,
+                     "kappa_source": source})
+    if c_m <= 0:
+        raise ValidationError("elements: no opaque element with an internal heat capacity; the "
+                              "two-state model needs a mass node (layers or "
+                              "smpc:arealHeatCapacity)")
+    a_m = c_m * c_m / sum_ak2
+    share = min(a_m / a_t, 1.0)
+    rho_cp = AIR_DENSITY * AIR_SPECIFIC_HEAT
+    h_ve = rho_cp * volume * (air_change_rate or 0.0) / 3600.0
+    h_is, h_ms = H_IS * a_t, H_MS * a_m
+    notes = []
+    if h_op <= 0:
+        h_em = 1e-3  # an interior zone: the mass barely sees the ambient
+        notes.append("no exterior opaque element: H_em set to 1e-3 W/K")
+    elif h_op >= h_ms:
+        h_em = h_op
+        notes.append("H_op >= h_ms A_m: H_em set to H_op")
+    else:
+        h_em = 1.0 / (1.0 / h_op - 1.0 / h_ms)
+    h_a = h_w + h_ve
+    if h_a <= 0:
+        h_a = 1e-3
+        notes.append("no window and no infiltration: H_a set to 1e-3 W/K")
+    c_air = rho_cp * volume
+    c_a = c_air + float(furniture_capacity) * volume
+    alpha0 = g_area if solar_input == "ghi" else 1.0
+    if solar_input == "ghi" and g_area <= 0:
+        raise ValidationError("elements: no window; the 'ghi' solar input needs windows with "
+                              "area and g-value (alpha0 = sum g A)")
+    alpha_m = alpha0 * share
+    alpha_a = alpha0 * max(1.0 - share, 0.01)
+    theta0 = (1.0 / h_a, 1.0 / h_is + 1.0 / h_ms, 1.0 / h_em, c_a, c_m, alpha_a, alpha_m)
+    lower = tuple(v * f_lo for v in theta0)
+    upper = tuple(v * f_hi for v in theta0)
+    lower = lower[:3] + (c_air,) + lower[4:]
+    upper = upper[:3] + (C_A_UPPER * c_a,) + upper[4:]
+    breakdown = {
+        "elements": rows, "c_m": c_m, "a_m": a_m, "a_t": a_t, "a_m_over_a_t": share,
+        "h_is": h_is, "h_ms": h_ms, "h_op": h_op, "h_em": h_em, "h_w": h_w, "h_ve": h_ve,
+        "c_air": c_air, "c_furniture": float(furniture_capacity) * volume,
+        "furniture_capacity": float(furniture_capacity), "alpha0": alpha0,
+        "solar_input": solar_input, "bounds_factor": [f_lo, f_hi], "c_a_upper": C_A_UPPER,
+        "notes": notes,
+        "sources": {"h_is": "ISO 13790:2008 7.2.2.2", "h_ms": "ISO 13790:2008 12.2.2",
+                    "a_m, c_m": "ISO 13790:2008 12.3.1.2 (effective layers)",
+                    "gain split": "ISO 13790:2008 Annex C",
+                    "furniture": "BRI-EES-House/heat_load_calc (12.6 kJ/(m3 K))"},
+    }
+    return TwoStateResult(theta0=theta0, lower=lower, upper=upper,
+                          q_int_air_fraction=1.0 - 0.5 * share, breakdown=breakdown)

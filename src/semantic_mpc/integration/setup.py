@@ -36,7 +36,7 @@ from typing import Any
 
 from rdflib.term import URIRef
 
-from semantic_mpc.choices import DEFAULT_CAPACITY_MODE, SOLAR_INPUTS
+from semantic_mpc.choices import DEFAULT_CAPACITY_MODE, SOLAR_INPUTS, ZONE_MODELS, check_choice
 from semantic_mpc.control.setup import (
     ACTUATOR_KINDS,
     Actuator,
@@ -48,7 +48,12 @@ from semantic_mpc.control.setup import (
 from semantic_mpc.errors import GraphError, ValidationError
 from semantic_mpc.graph.store import resolve_zone
 from semantic_mpc.integration._graph import _num, _str, read_zone
-from semantic_mpc.integration.envelope import EnvelopeResult, envelope_parameters
+from semantic_mpc.integration.envelope import (
+    FURNITURE_CAPACITY,
+    EnvelopeResult,
+    envelope_parameters,
+    two_state_parameters,
+)
 
 __all__ = ["SENSOR_ROLES", "controller_setup", "envelope_from_graph", "setup_summary"]
 
@@ -281,11 +286,16 @@ def _back_off(c: dict[str, Any], cnode: str) -> dict[str, Any]:
 def controller_setup(store: Any, zone: object, *, capacity_mode: str = DEFAULT_CAPACITY_MODE,
                      solar_input: str | None = None,
                      base_dir: str | os.PathLike[str] | None = None,
-                     bounds_factor: tuple[float, float] = (0.1, 10.0)) -> ControllerSetup:
+                     bounds_factor: tuple[float, float] = (0.1, 10.0), model: str = "1r1c",
+                     furniture_capacity: float = FURNITURE_CAPACITY) -> ControllerSetup:
     """Assemble the :class:`ControllerSetup` of ``zone`` (IRI, local name or label).
 
     ``solar_input`` overrides the graph's ``smpc:solarInput`` (default ``'ghi'``);
-    ``capacity_mode`` is ``'total'`` (the paper) or ``'effective'``. Raises
+    ``capacity_mode`` is ``'total'`` (the paper) or ``'effective'``. ``model`` the zone model
+    (``'1r1c'`` or ``'2state'``); the two-state θ2 0 and bounds
+    (:func:`~semantic_mpc.integration.envelope.two_state_parameters`, with
+    ``furniture_capacity`` [J/(m3 K)] in the air node) are filled in whenever the elements
+    allow, and required for ``'2state'``. Raises
     :class:`GraphError` naming the node and property for missing or malformed facts and
     :class:`ValidationError` naming the element for implausible values.
     """
@@ -326,6 +336,19 @@ def controller_setup(store: Any, zone: object, *, capacity_mode: str = DEFAULT_C
                               air_change_rate=info.air_change_rate,
                               capacity_mode=capacity_mode, solar_input=mode,
                               bounds_factor=bounds_factor, defaults=info.defaults)
+    check_choice(model, ZONE_MODELS, name="model", error=ValidationError)
+    two: dict[str, Any] = {}
+    try:
+        t2 = two_state_parameters(info.elements, volume=info.volume,
+                                  air_change_rate=info.air_change_rate, solar_input=mode,
+                                  furniture_capacity=furniture_capacity)
+    except ValidationError as exc:
+        if model == "2state":
+            raise
+        log.debug("zone %s: no two-state parameters (%s)", iri, exc)
+    else:
+        two = {"theta2_0": t2.theta0, "theta2_lower": t2.lower, "theta2_upper": t2.upper,
+               "q_int_air_fraction": t2.q_int_air_fraction}
     windows = []
     for e in info.elements:
         if not e.is_window:
@@ -355,6 +378,8 @@ def controller_setup(store: Any, zone: object, *, capacity_mode: str = DEFAULT_C
         "back_off_mode": _str(c, "backOffMode"),
         "paper_theta0": {"r_w": 0.017, "c_z": 6.6e6, "alpha": 4.2},
     })
+    if two:
+        breakdown["two_state"] = t2.breakdown
     comfort = _comfort(store, iri)
     if comfort is not None:
         breakdown["comfort"] = {"source": "graph (smpc:ComfortBand)",
@@ -368,7 +393,7 @@ def controller_setup(store: Any, zone: object, *, capacity_mode: str = DEFAULT_C
         solar_input=mode, windows=tuple(windows), timezone=info.timezone or "UTC",
         **back_off,
         latitude=info.latitude, longitude=info.longitude, elevation=info.elevation,
-        breakdown=breakdown, **settings)
+        model=model, **two, breakdown=breakdown, **settings)
 
 
 _DAYS = ("Monday", "Tuesday", "Wednesday", "Thursday", "Friday", "Saturday", "Sunday")
