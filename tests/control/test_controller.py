@@ -329,3 +329,42 @@ def test_two_state_controller_resumes_bit_identically():
         assert np.array_equal(a.u, b.u)
         assert a.theta == b.theta and a.si == b.si
     assert any(d.si for d in rest)
+
+
+def test_offset_free_two_state_controller_estimates_an_unmodelled_gain():
+    """The truth has 300 W more internal gains than the model knows; the offset-free filter's
+    disturbance state finds it and the one-step innovations shrink."""
+    from semantic_mpc.control.bench import THETA2_BESTEST
+
+    truth = np.array(THETA2_BESTEST)
+    setup = _two_state_setup(truth)
+    plain = MPCController(setup, options=MPCControllerOptions(si_mode="never"))
+    free = MPCController(setup, options=MPCControllerOptions(si_mode="never", offset_free=True))
+    assert free.mpc.nx == 3 and free.kf.x.size == 3
+    extra = 300.0 / setup.floor_area  # W/m2 the model does not know
+
+    def run(ctrl):
+        from semantic_mpc.control.rc2 import discretise2
+
+        w = synthetic_july(200 + setup.n_c + 1, seed=1)
+        ad, gd = discretise2(truth, setup.dt, q_int_air_fraction=0.6)
+        idx = pd.date_range(START, periods=len(w["t_amb"]), freq=pd.Timedelta(seconds=setup.dt))
+        x = np.array([25.0, 25.0])
+        errs = []
+        for k in range(200):
+            sl = slice(k, k + setup.n_c)
+            hz = Horizon(t_amb=w["t_amb"][sl], solar=w["ghi"][sl], q_int=w["q_int"][sl],
+                         price=w["price"][sl], t_lower=np.full(setup.n_c, 21.0),
+                         t_upper=np.full(setup.n_c, 26.0))
+            now = Disturbance(t_amb=float(w["t_amb"][k]), solar=float(w["ghi"][k]),
+                              q_int=float(w["q_int"][k]))
+            dec = ctrl.step(k=k, time=idx[k], t_zone=float(x[0]), horizon=hz, now=now)
+            q = float(dec.u @ ctrl.gain)
+            x = ad @ x + gd @ np.array([q, w["t_amb"][k],
+                                        (w["q_int"][k] + extra) * setup.floor_area, w["ghi"][k]])
+            errs.append(x[0] - dec.pred_1)
+        return np.array(errs[100:])
+
+    e_plain, e_free = run(plain), run(free)
+    assert abs(e_free.mean()) < 0.3 * abs(e_plain.mean())
+    assert free.kf.x[2] > 0  # the disturbance it found heats the air

@@ -55,6 +55,7 @@ from semantic_mpc.control.options import (
 from semantic_mpc.control.rbc import RuleBasedController
 from semantic_mpc.control.rc_model import discretise
 from semantic_mpc.control.sensor import SensorGuard, SensorRules
+from semantic_mpc.control.statespace import LinearModel, with_disturbance
 from semantic_mpc.control.setup import ControllerSetup, Theta
 from semantic_mpc.errors import ConfigError, ValidationError
 
@@ -259,7 +260,7 @@ class MPCController:
                 raise ConfigError(f"{setup.zone}: the two-state model needs theta2_0 and its "
                                   f"bounds in the setup (derived from the graph's envelope)")
             self.theta2 = np.array(setup.theta2_0, dtype=float)
-            lm = setup_model(setup, self.theta2)
+            lm = self._model2(setup_model(setup, self.theta2))
             self.mpc = EconomicMPC(setup, options=mpc_options or _mpc_options(setup), model=lm)
             self.kf = MassKalmanFilter(lm)
         else:
@@ -308,12 +309,16 @@ class MPCController:
             return np.array(equivalent_1r1c(self.theta2).as_tuple(), dtype=float)
         return np.array(self.policy.theta.as_tuple(), dtype=float)
 
+    def _model2(self, model: LinearModel) -> LinearModel:
+        """The two-state model, with the filter's disturbance state when offset-free."""
+        return with_disturbance(model) if self.options.offset_free else model
+
     def _set_theta2(self, theta2: Any) -> None:
         """Put θ2 in force: the MPC's and the filter's model."""
         from semantic_mpc.control.rc2 import setup_model
 
         self.theta2 = np.array(theta2, dtype=float)
-        lm = setup_model(self.setup, self.theta2)
+        lm = self._model2(setup_model(self.setup, self.theta2))
         self.mpc.set_model(lm)
         self.kf.set_model(lm)
         self.theta = self._theta3()

@@ -54,6 +54,10 @@ class KalmanNoise:
     sigma_mass: float = 0.02
     sigma_air0: float = 0.1
     sigma_mass0: float = 2.0
+    #: the offset-free model's disturbance state (:func:`~semantic_mpc.control.statespace.
+    #: with_disturbance`, K per step on the air): its random walk per step and its start
+    sigma_dist: float = 0.01
+    sigma_dist0: float = 0.05
 
     def __post_init__(self) -> None:
         for name, v in asdict(self).items():
@@ -65,8 +69,9 @@ class KalmanNoise:
 def _check_model(model: LinearModel) -> None:
     if not isinstance(model, LinearModel):
         raise ValidationError(f"model: expected a LinearModel, got {type(model).__name__}")
-    if model.nx != 2 or model.ny != 1 or model.e is None:
-        raise ValidationError(f"model: the mass filter needs a two-state model with one output "
+    if model.nx not in (2, 3) or model.ny != 1 or model.e is None:
+        raise ValidationError(f"model: the mass filter needs a two-state model (and optionally "
+                              f"its disturbance state) with one output "
                               f"and a disturbance map e, got nx={model.nx}, ny={model.ny}, "
                               f"e={'None' if model.e is None else 'set'}")
 
@@ -85,10 +90,10 @@ class MassKalmanFilter:
         self.model = model
         self.noise = noise or KalmanNoise()
         n = self.noise
-        self._q = np.diag([n.sigma_air ** 2, n.sigma_mass ** 2])
+        self._q = np.diag([n.sigma_air ** 2, n.sigma_mass ** 2, n.sigma_dist ** 2][:model.nx])
         self._r = n.sigma_y ** 2
-        self.x: np.ndarray = np.full(2, np.nan)
-        self.p: np.ndarray = np.diag([n.sigma_air0 ** 2, n.sigma_mass0 ** 2])
+        self.x: np.ndarray = np.full(model.nx, np.nan)
+        self.p: np.ndarray = self._p0()
         self.initialised = False
         self.last_innovation = math.nan
         self.n_updates = 0
@@ -96,6 +101,9 @@ class MassKalmanFilter:
     def set_model(self, model: LinearModel) -> None:
         """Replace the model (after an identification); the state and covariance carry on."""
         _check_model(model)
+        if model.nx != self.model.nx:
+            raise ValidationError(f"model: expected {self.model.nx} states like the filter's, "
+                                  f"got {model.nx}")
         self.model = model
 
     def initialise(self, t_air: float, t_mass: float | None = None) -> None:
@@ -103,10 +111,14 @@ class MassKalmanFilter:
         if not math.isfinite(t_air):
             raise ValidationError(f"t_air: expected a finite temperature, got {t_air!r}")
         tm = t_air if t_mass is None else float(t_mass)
-        n = self.noise
-        self.x = np.array([float(t_air), tm])
-        self.p = np.diag([n.sigma_air0 ** 2, n.sigma_mass0 ** 2])
+        self.x = np.array([float(t_air), tm, 0.0][:self.model.nx])
+        self.p = self._p0()
         self.initialised = True
+
+    def _p0(self) -> np.ndarray:
+        n = self.noise
+        return np.diag([n.sigma_air0 ** 2, n.sigma_mass0 ** 2, n.sigma_dist0 ** 2]
+                       [:self.model.nx])
 
     def predict(self, q: Any, disturbance: Any) -> np.ndarray:
         """Propagate over one step: ``q`` the heat delivered [W], a scalar total (all actuators
@@ -177,8 +189,9 @@ class MassKalmanFilter:
     def restore(self, state: dict[str, Any]) -> None:
         """Restore a :meth:`state` on a filter built with the same model and noise."""
         try:
-            x = np.array(state["x"], dtype=float).reshape(2)
-            p = np.array(state["p"], dtype=float).reshape(2, 2)
+            nx = self.model.nx
+            x = np.array(state["x"], dtype=float).reshape(nx)
+            p = np.array(state["p"], dtype=float).reshape(nx, nx)
             self.initialised = bool(state["initialised"])
             self.last_innovation = float(state["last_innovation"])
             self.n_updates = int(state["n_updates"])

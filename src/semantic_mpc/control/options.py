@@ -57,6 +57,8 @@ class MPCControllerOptions:
     move_penalty: move suppression [EUR/kW of change]; None = the graph's.
     model: the zone model, "1r1c" (the paper's) or "2state" (air + mass with a Kalman filter);
         None = the graph's (``ControllerSetup.model``).
+    offset_free: the two-state model's filter also estimates a disturbance on the air (K per
+        step, a random walk) that the MPC carries over its horizon (offset-free MPC).
     si_start_h: hours of data before the first identification may run (capped at the
         identification horizon N_s, which is the default: the paper's).
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
@@ -81,6 +83,7 @@ class MPCControllerOptions:
     move_penalty: float | None = None
     si_start_h: float | None = None
     model: str | None = None
+    offset_free: bool = False
     forecast_mode: str = "perfect"
     forecast_seed: int | None = None
     command_mode: str = "power"
@@ -186,6 +189,10 @@ def _parse_mpc(data: Mapping[str, Any], where: str) -> MPCControllerOptions:
             kw[opt] = _back_off(value, key)
         elif opt in _MPC_NUMBERS:
             kw[opt] = _number(value, key, strict=_MPC_NUMBERS[opt])
+        elif opt == "offset_free":
+            if not isinstance(value, bool):
+                raise ConfigError(f"{key}: expected true or false, got {value!r}")
+            kw[opt] = value
         elif opt == "forecast_seed":
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"{key}: expected an integer, got {value!r}")

@@ -23,7 +23,7 @@ import numpy as np
 from semantic_mpc.control.rc_model import ThetaLike, as_theta_array, discretise
 from semantic_mpc.errors import ValidationError
 
-__all__ = ["LinearModel", "rc1_model"]
+__all__ = ["LinearModel", "rc1_model", "with_disturbance"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,3 +98,23 @@ def rc1_model(theta: ThetaLike, dt: float, m: int) -> LinearModel:
     d = discretise(th, dt)
     return LinearModel(a=np.array([[d.a]]), b=np.full((1, m), d.b), c=np.array([[1.0]]),
                        e=np.array([[d.b / th[0], d.b, d.b * th[2]]]), names=("t_zone",))
+
+
+def with_disturbance(model: LinearModel) -> LinearModel:
+    """``model`` with an integrating disturbance state ``d`` [K per step] on its first state
+    (the zone air): ``x[i+1] = a x[i] + b q[i] + w[i] + d[i] e_0``, ``d[i+1] = d[i]``.
+
+    A filter that estimates ``d`` from the measurements makes the MPC offset-free: a persistent
+    model error (a heat input the model does not know, a wrong gain) is estimated and carried
+    over the horizon instead of being re-discovered every step (Muske and Badgwell 2002,
+    J. Process Control 12(5) 617-632; Pannocchia and Rawlings 2003, AIChE J. 49(2) 426-437)."""
+    nx, m = model.nx, model.m
+    a = np.zeros((nx + 1, nx + 1))
+    a[:nx, :nx] = model.a
+    a[0, nx] = 1.0
+    a[nx, nx] = 1.0
+    b = np.vstack([model.b, np.zeros((1, m))])
+    c = np.hstack([model.c, np.zeros((model.ny, 1))])
+    e = None if model.e is None else np.vstack([model.e, np.zeros((1, 3))])
+    names = (*model.names, "d_air") if model.names else ()
+    return LinearModel(a=a, b=b, c=c, e=e, names=names)
