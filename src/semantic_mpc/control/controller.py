@@ -55,8 +55,8 @@ from semantic_mpc.control.options import (
 from semantic_mpc.control.rbc import RuleBasedController
 from semantic_mpc.control.rc_model import discretise
 from semantic_mpc.control.sensor import SensorGuard, SensorRules
-from semantic_mpc.control.statespace import LinearModel, with_disturbance
 from semantic_mpc.control.setup import ControllerSetup, Theta
+from semantic_mpc.control.statespace import LinearModel, with_disturbance
 from semantic_mpc.errors import ConfigError, ValidationError
 
 __all__ = [
