@@ -14,7 +14,9 @@ of do-mpc and AgentLib-MPC). Every peer must reach our optimum within 1e-6 relat
 :class:`~semantic_mpc.errors.SolverError` is raised.
 
 ``run_si`` fits θ on 2016 samples (7 days) simulated by the 1R1C model with known θ plus
-process noise, from a perturbed start, and checks the relative error.
+process noise, from a perturbed start, and checks the relative error; ``run_si(model='2state')``
+does the same for the two-state model (:mod:`semantic_mpc.control.identification2`) on its
+N_c-step error.
 """
 
 from __future__ import annotations
@@ -286,6 +288,68 @@ def _rel(a: float, b: float) -> float:
     return abs(a - b) / max(abs(b), 1e-9)
 
 
+#: move penalty of the move-suppression section of ``bench mpc`` [EUR/kW]
+BENCH_MOVE_PENALTY = 0.002
+
+
+def _move_peers(setup: ControllerSetup, insts: list[MPCInstance], u_prev: list[np.ndarray],
+                penalty: float, ref: list[float]) -> dict[str, Any]:
+    """linprog and cvxpy on the LP with move suppression (written independently of
+    control.mpc: ``|u[i] - u[i-1]|`` as ``dp - dn`` in linprog, ``cp.abs`` in cvxpy); neither
+    is warm-started (their HiGHS interfaces take no basis); the cvxpy problem is built once."""
+    import cvxpy as cp
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
+
+    n, m = setup.n_c, len(setup.actuators)
+    base = _LinprogModel(setup)
+    wm = penalty * np.abs([a.q_max for a in setup.actuators]) / 1000.0
+    # moves: u[i] - u[i-1] - dp[i] + dn[i] = 0 (u[-1] = u_prev on the right-hand side)
+    eye_nm = sp.identity(n * m, format="csr")
+    shift = sp.diags([np.ones((n - 1) * m)], [-m], shape=(n * m, n * m))
+    nx = n + 2 * n  # T, s_lo, s_hi
+    mov = sp.hstack([eye_nm - shift, sp.csr_matrix((n * m, nx)), -eye_nm, eye_nm])
+    a_eq = sp.vstack([sp.hstack([base.a_eq, sp.csr_matrix((n, 2 * n * m))]), mov], format="csc")
+    a_ub = sp.hstack([base.a_ub, sp.csr_matrix((2 * n, 2 * n * m))], format="csc")
+    bounds = base.bounds + [(0.0, None)] * (2 * n * m)
+    p0 = _peer_data(setup, _zero_instance(n))
+    u = cp.Variable((n, m), nonneg=True)
+    t = cp.Variable(n + 1)
+    sl = cp.Variable(n, nonneg=True)
+    sh = cp.Variable(n, nonneg=True)
+    t0, e, cu = cp.Parameter(), cp.Parameter(n), cp.Parameter((n, m))
+    lo, hi, up = cp.Parameter(n), cp.Parameter(n), cp.Parameter((1, m))
+    du = cp.vstack([u[:1] - up, u[1:] - u[:-1]])
+    prob = cp.Problem(cp.Minimize(
+        cp.sum(cp.multiply(cu, u)) + p0["cs"][0] * cp.sum(sl) + p0["cs"][1] * cp.sum(sh)
+        + cp.sum(cp.multiply(np.tile(wm, (n, 1)), cp.abs(du)))),
+        [u <= 1, t[0] == t0, t[1:] == p0["a"] * t[:-1] + p0["b"] * (u @ p0["gain"]) + e,
+         t[1:] + sl >= lo, t[1:] - sh <= hi])
+    times: dict[str, list[float]] = {"linprog": [], "cvxpy": []}
+    max_diff = 0.0
+    for inst, u0, r in zip(insts, u_prev, ref, strict=True):
+        t_start = _time.perf_counter()
+        args = base.args(inst)
+        c = np.concatenate([args["c"], np.tile(wm, n), np.tile(wm, n)])
+        b_eq = np.concatenate([args["b_eq"], u0, np.zeros((n - 1) * m)])
+        res = linprog(c=c, A_ub=a_ub, b_ub=args["b_ub"], A_eq=a_eq, b_eq=b_eq, bounds=bounds,
+                      method="highs")
+        times["linprog"].append(_time.perf_counter() - t_start)
+        if res.status != 0:
+            raise SolverError(f"bench mpc: linprog (moves) failed: {res.message}")
+        max_diff = max(max_diff, _rel(float(res.fun), r))
+        t_start = _time.perf_counter()
+        p = _peer_data(setup, inst)
+        t0.value, e.value, cu.value = inst.t_zone0, p["e"], p["cu"]
+        lo.value, hi.value, up.value = inst.t_lower, inst.t_upper, u0[None, :]
+        v = prob.solve(solver="HIGHS")
+        times["cvxpy"].append(_time.perf_counter() - t_start)
+        if prob.status != "optimal":
+            raise SolverError(f"bench mpc: cvxpy (moves) status {prob.status}")
+        max_diff = max(max_diff, _rel(float(v), r))
+    return {"times": times, "max_diff": max_diff}
+
+
 def run_mpc(*, n_steps: int = 96, seed: int = 0) -> dict[str, float | int]:
     """Side-by-side MPC benchmark (medians in ms); raises SolverError if a peer disagrees."""
     from scipy.optimize import linprog
@@ -332,9 +396,34 @@ def run_mpc(*, n_steps: int = 96, seed: int = 0) -> dict[str, float | int]:
     def p50(x: list[float]) -> float:
         return round(float(np.median(x)) * 1e3, 4)
 
+    # move suppression: ours (warm-started, in place) against linprog and cvxpy (cold)
+    mv = EconomicMPC(setup, options=MPCOptions(move_penalty=BENCH_MOVE_PENALTY))
+    mv_t, mv_obj, mv_prev = [], [], []
+    u_prev = np.zeros(len(setup.actuators))
+    for inst in insts:
+        mv_prev.append(u_prev)
+        t0 = _time.perf_counter()
+        res = mv.solve(**inst.kwargs(), u_prev=u_prev)
+        mv_t.append(_time.perf_counter() - t0)
+        if not res.success:
+            raise SolverError(f"bench mpc: our solve with move suppression failed: "
+                              f"{res.message}")
+        mv_obj.append(res.cost)
+        u_prev = mv._h.getSolution().col_value[:len(setup.actuators)]
+        u_prev = np.asarray(u_prev, dtype=float)
+    peers = _move_peers(setup, insts, mv_prev, BENCH_MOVE_PENALTY, mv_obj)
+    if peers["max_diff"] > 1e-6:
+        raise SolverError(f"bench mpc: peers disagree with our optimum with move suppression "
+                          f"(max relative objective difference {peers['max_diff']:.3g} > 1e-6)")
     return {"n_steps": n_steps, "ours_p50_ms": p50(ours_t),
             "linprog_p50_ms": p50(times["linprog"]), "cvxpy_p50_ms": p50(times["cvxpy"]),
-            "casadi_ipopt_p50_ms": p50(times["casadi"]), "max_rel_obj_diff": float(max_diff)}
+            "casadi_ipopt_p50_ms": p50(times["casadi"]), "max_rel_obj_diff": float(max_diff),
+            "moves_penalty_eur_per_kw": BENCH_MOVE_PENALTY,
+            "moves_ours_p50_ms": p50(mv_t),
+            "moves_linprog_p50_ms": p50(peers["times"]["linprog"]),
+            "moves_cvxpy_p50_ms": p50(peers["times"]["cvxpy"]),
+            "moves_max_rel_obj_diff": float(peers["max_diff"]),
+            "peers_warm_started": False}
 
 
 def si_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
@@ -366,8 +455,21 @@ def si_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
             "solar": w["ghi"], "area": setup.floor_area}
 
 
-def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0) -> dict[str, float | int]:
-    """SI benchmark: median fit time [ms] on ``n_samples`` and the worst relative θ error."""
+def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0,
+           model: str = "1r1c") -> dict[str, float | int | str]:
+    """SI benchmark: median fit time [ms] on ``n_samples`` and the worst relative θ error.
+
+    ``model='1r1c'``: the paper's one-step fit of θ (:func:`si_dataset`), within 2 %.
+    ``model='2state'``: the two-state multi-step fit over N_c = 96 steps with filter-estimated
+    mass starts (:func:`si2_dataset`: 0.01 K process and 0.05 K sensor noise), from three
+    starts 0.5-2x off, each parameter within 5 % of the truth; also reports the CPU time
+    (``si_cpu_p50_ms``: on a shared machine wall time includes waiting for a core).
+    """
+    from semantic_mpc.choices import ZONE_MODELS, check_choice
+
+    check_choice(model, ZONE_MODELS, name="model")
+    if model == "2state":
+        return _run_si2(n_samples=n_samples, repeats=repeats, seed=seed)
     from semantic_mpc.control.identification import identify
 
     truth = np.array(THETA_BESTEST)
@@ -387,3 +489,91 @@ def run_si(*, n_samples: int = 2016, repeats: int = 21, seed: int = 0) -> dict[s
         raise SolverError(f"bench si: θ recovered only within {err:.3g} (> 0.02)")
     return {"n_samples": n_samples, "si_p50_ms": round(float(np.median(times)) * 1e3, 4),
             "theta_rel_err": err}
+
+
+#: tolerance of the two-state benchmark: every parameter of θ2 within 5 % of the truth
+SI2_TOLERANCE = 0.05
+
+
+def _run_si2(*, n_samples: int, repeats: int, seed: int) -> dict[str, float | int | str]:
+    from semantic_mpc.control.identification import SIData
+    from semantic_mpc.control.identification2 import identify2, window_rmse2
+
+    truth = np.array(THETA2_BESTEST)
+    d = si2_dataset(n_samples=n_samples, seed=seed)
+    f = float(d.pop("q_int_air_fraction"))
+    area = float(d.pop("area"))
+    for k in ("t_mass", "t_air"):
+        d.pop(k)
+    data = SIData(**d)
+    kw: dict[str, Any] = dict(lower=truth * 0.1, upper=truth * 10.0, data=data, area=area,
+                              dt=DT, horizon=N_C, q_int_air_fraction=f)
+    starts = [truth * np.array(s) for s in ([1.5, 0.7, 1.4, 2.0, 0.6, 1.5, 0.7],
+                                            [0.7, 1.5, 0.7, 0.5, 1.6, 0.6, 1.4],
+                                            [1.2] * 7)]
+    identify2(theta0=starts[0], **kw)  # warm-up: imports (scipy.signal) and first calls
+    times, cpu, errs, nfev = [], [], [], []
+    res = None
+    for i in range(repeats):
+        c0 = _time.process_time()
+        res = identify2(theta0=starts[i % len(starts)], **kw)
+        cpu.append(_time.process_time() - c0)
+        if not res.success:
+            raise SolverError(f"bench si --model 2state: identification failed: {res.message}")
+        times.append(res.time)
+        nfev.append(res.nfev)
+        errs.append(float(np.max(np.abs(np.array(res.theta2.as_tuple()) / truth - 1))))
+    err = max(errs)
+    if err > SI2_TOLERANCE:
+        raise SolverError(f"bench si --model 2state: θ2 recovered only within {err:.3g} "
+                          f"(> {SI2_TOLERANCE})")
+    assert res is not None
+    rmse_truth = window_rmse2(truth, data, area=area, dt=DT, horizon=N_C, q_int_air_fraction=f)
+    return {"model": "2state", "n_samples": n_samples, "horizon": N_C,
+            "si_p50_ms": round(float(np.median(times)) * 1e3, 4),
+            "si_cpu_p50_ms": round(float(np.median(cpu)) * 1e3, 4),
+            "nfev_p50": int(np.median(nfev)), "theta_rel_err": err,
+            "rmse_fit": round(res.rmse, 5), "rmse_truth": round(rmse_truth, 5)}
+
+
+#: A BESTEST 600-like two-state θ2 (r_a, r_am, r_m [K/W], c_a, c_m [J/K], alpha_a, alpha_m
+#: [m2]): the graph's θ2 0 of the lightweight case (integration.envelope.two_state_parameters)
+#: with the air node at air + a little furniture.
+THETA2_BESTEST = (0.0173, 0.0025, 0.0192, 4.0e5, 1.93e6, 1.9, 7.6)
+
+
+def si2_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
+                sensor_noise: float = 0.05,
+                theta: tuple[float, ...] = THETA2_BESTEST, q_int_air_fraction: float = 0.6
+                ) -> dict[str, Any]:
+    """Two-state data with known θ2: the same weather and thermostat-like excitation as
+    :func:`si_dataset`, process noise ``noise`` [K] per step on the air node and Gaussian
+    sensor noise ``sensor_noise`` [K] on the reported air temperature. Also returns the true
+    mass temperature (``t_mass``)."""
+    from semantic_mpc.control.rc2 import discretise2
+
+    setup = bench_setup()
+    w = synthetic_july(n_samples, seed=seed)
+    rng = np.random.default_rng(seed + 7)
+    ad, gd = discretise2(theta, DT, q_int_air_fraction=q_int_air_fraction)
+    x = np.empty((n_samples, 2))
+    q = np.zeros(n_samples)
+    x[0] = (24.0, 24.5)
+    cool_cap = 1814.0 * 2.7
+    heat_cap = 2787 * 0.9 + 1477 * 0.8 + 261 * 0.8
+    y = np.empty(n_samples)
+    for k in range(n_samples):
+        y[k] = x[k, 0] + rng.normal(0.0, sensor_noise)
+        if k == n_samples - 1:
+            break
+        if y[k] > w["upper"][k] - 3.0:
+            q[k] = -cool_cap * rng.uniform(0.2, 1.0)
+        elif y[k] < w["lower"][k] + 0.5:
+            q[k] = heat_cap * rng.uniform(0.1, 0.6)
+        else:
+            q[k] = rng.choice([0.0, -0.3 * cool_cap, 0.2 * heat_cap])
+        u = np.array([q[k], w["t_amb"][k], w["q_int"][k] * setup.floor_area, w["ghi"][k]])
+        x[k + 1] = ad @ x[k] + gd @ u + np.array([rng.normal(0.0, noise), 0.0])
+    return {"t_zone": y, "t_amb": w["t_amb"], "q_hvac": q, "q_int": w["q_int"],
+            "solar": w["ghi"], "area": setup.floor_area, "t_mass": x[:, 1],
+            "t_air": x[:, 0], "q_int_air_fraction": q_int_air_fraction}
