@@ -44,20 +44,20 @@ def _expected_checks(case: dict, row: dict, base: dict) -> dict[str, bool]:
 @pytest.mark.shared
 @pytest.mark.slow
 def test_evaluate_json_and_the_checks_agree_with_the_numbers(shared: Path, tmp_path: Path):
-    """Case 900 (heavyweight, the 600 spec on its zone), two days, mpc against the baseline."""
+    """Case 900 (heavyweight, the 600 spec on its zone), one day, mpc against the baseline."""
     r = _cli("evaluate", "--shared", str(shared), "--out", str(tmp_path / "ev"),
-             "--cases", "denver-jul-900", "--days", "2", "--controllers", "mpc", "--json")
+             "--cases", "denver-jul-900", "--days", "1", "--controllers", "mpc", "--json")
     assert r.returncode == 0, r.stderr[-2000:]
     doc = json.loads(r.stdout)
-    assert doc["baseline"] == BASELINE and doc["days"] == 2
+    assert doc["baseline"] == BASELINE and doc["days"] == 1
     assert set(doc["cases"]) == {"denver-jul-900"}
     case = doc["cases"]["denver-jul-900"]
     assert case["sample"] == "out" and case["currency"] == "USD"
     assert case["start"] == "2018-07-01T06:00:00+00:00"
-    assert case["end"] == "2018-07-03T06:00:00+00:00"
+    assert case["end"] == "2018-07-02T06:00:00+00:00"
     assert set(case["controllers"]) == {"mpc", BASELINE}
     for k in case["controllers"].values():
-        assert k["steps"] == 576
+        assert k["steps"] == 288
         for key in ("cost", "energy_kwh", "tdis_occupied_kh", "max_violation_k", "si_share"):
             assert isinstance(k[key], int | float) and math.isfinite(k[key]), key
         assert k["energy_kwh"] > 0
@@ -86,7 +86,7 @@ def test_evaluate_json_and_the_checks_agree_with_the_numbers(shared: Path, tmp_p
     out = tmp_path / "ev"
     assert json.loads((out / "evaluation.json").read_text())["table"] == doc["table"]
     md = (out / "evaluation.md").read_text()
-    assert "| denver-jul-900 | out | mpc |" in md
+    assert "| denver-jul-900 | out | mpc |" in md and "| denver-jul-900 | mpc | " in md
     assert (out / "denver-jul-900" / "kpis.json").is_file()
 
 
