@@ -11,8 +11,9 @@ Example (``examples/demo.toml`` and ``examples/reproduce.toml`` are complete one
     generate = { case = "600", site = "denver" }   # author the BESTEST IFC
     # ifc = "model.ifc"               # or an IFC file of your own
     # graph = "graph.ttl"             # or a finished graph (Turtle)
-    spec = "bestest600/spec.toml"     # HVAC/points/forecasts/controller spec (with ifc/generate)
-    zone = "BESTEST_case600"
+    spec = "bestest600/spec.toml"     # HVAC/points/forecasts/controller spec (with ifc/generate;
+                                      # with generate it applies to the generated case's zone)
+    zone = "BESTEST_case600"          # "BESTEST_case900" with generate = { case = "900" }
 
     [stores]                          # "{out}" is the run's output folder
     graph = "oxigraph:{out}/graph"
