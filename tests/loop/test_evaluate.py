@@ -196,3 +196,23 @@ def test_rows_and_summary_follow_the_kpis(tmp_path: Path):
     assert "| b | out | mpc | 9.80 EUR | -2.0% | 0.40 | +0.30 | 0.50 | fail (cost) |" in md
     assert "| mpc | +5.0% | +0.30 | fail | -10.0% | +0.30 | 0.50 | 2/3 |" in md
     json.dumps(ev.to_dict())  # JSON-able
+
+
+def test_a_failed_run_has_a_row_whose_checks_fail(tmp_path: Path):
+    from semantic_mpc.loop.evaluate import EvaluationResult
+
+    c = CaseResult(case=CASES[1], status="failed", success=False, message="mpc: step 3: boom",
+                   out=tmp_path, start="s", end="e", currency="USD", wall_s=1.0,
+                   expected=["mpc", BASELINE],
+                   controllers={BASELINE: {"cost": 10.0, "tdis_occupied_kh": 0.0,
+                                           "max_violation_k": 0.0}})
+    row = {r["controller"]: r for r in c.rows()}["mpc"]
+    assert row["pass"] is False and row["cost"] is None
+    assert set(row["checks"]) == {"discomfort", "worst_violation", "cost"}
+    assert not any(ch["pass"] for ch in row["checks"].values())
+    assert c.to_dict()["acceptance"]["pass"] is False
+    ev = EvaluationResult(status="failed", success=False, message="", out=tmp_path,
+                          wall_s=1.0, cases={c.case.name: c})
+    assert ev.summary()["mpc"]["out_of_sample_passed"] == 0
+    assert "| denver-jul-600 | out | mpc | - | - | - | - | - | fail (discomfort, " \
+           "worst_violation, cost) |" in ev.markdown()

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import math
 import statistics
 import time as _time
@@ -45,7 +46,7 @@ from typing import Any
 import pandas as pd
 
 from semantic_mpc._toml import load_toml
-from semantic_mpc.errors import ConfigError
+from semantic_mpc.errors import ConfigError, SemanticMPCError
 from semantic_mpc.loop.closed_loop import ProgressCallback
 from semantic_mpc.loop.experiment import PRESETS, Experiment, parse_experiment
 from semantic_mpc.loop.kpi import KPIs
@@ -69,6 +70,8 @@ __all__ = [
     "evaluated_controllers",
     "summary_table",
 ]
+
+log = logging.getLogger(__name__)
 
 #: The baseline every ratio and check is taken against. ``rbc-tuned`` (issue 12, part 1) once it
 #: is a preset; until then the setback RBC as shipped.
@@ -270,15 +273,18 @@ class CaseResult:
     currency: str
     controllers: dict[str, dict[str, Any]]
     wall_s: float
+    #: the controllers that were run; one whose run failed has a row whose checks fail
+    expected: list[str] = field(default_factory=list)
     experiment: ExperimentResult | None = None
 
     def rows(self) -> list[dict[str, Any]]:
         """One table row per controller: cost ratio and discomfort difference to the baseline,
-        worst violation, and the checks (the baseline's own row has none)."""
+        worst violation, and the checks (the baseline's own row has none; a controller without
+        KPIs has every number None and fails every check)."""
         base = self.controllers.get(BASELINE)
         out = []
-        for name in self.controllers:
-            r = self.controllers[name]
+        for name in dict.fromkeys([*self.expected, *self.controllers]):
+            r = self.controllers.get(name, {})
             row: dict[str, Any] = {
                 "case": self.case.name, "sample": "in" if self.case.in_sample else "out",
                 "controller": name, "cost": r.get("cost"), "currency": self.currency,
@@ -520,16 +526,25 @@ def evaluate(
             def prog(ctrl: str, k: int, n: int, _c: str = case.name) -> None:
                 progress(f"{_c}/{ctrl}", k, n)
         t_case = _time.perf_counter()
-        res = run_experiment(exp, out_p / case.name, workers=workers, progress=prog,
-                             report=report)
-        kpis = {n: controller_kpis(r.kpis) for n, r in res.runs.items()
-                if r.kpis is not None and r.status == "done"}
-        ordered = {n: kpis[n] for n in names if n in kpis}
-        results[case.name] = CaseResult(
-            case=case, status=res.status, success=res.success, message=res.message,
-            out=res.out, start=exp.period.start.isoformat(), end=exp.period.end.isoformat(),
-            currency=res.currency, controllers=ordered,
-            wall_s=_time.perf_counter() - t_case, experiment=res)
+        try:
+            res = run_experiment(exp, out_p / case.name, workers=workers, progress=prog,
+                                 report=report)
+        except SemanticMPCError as exc:  # the case fails its checks; the others still run
+            log.error("evaluate: case %s: %s", case.name, exc)
+            results[case.name] = CaseResult(
+                case=case, status="failed", success=False, message=str(exc),
+                out=out_p / case.name, start=exp.period.start.isoformat(),
+                end=exp.period.end.isoformat(), currency="-", controllers={},
+                expected=names, wall_s=_time.perf_counter() - t_case)
+        else:
+            kpis = {n: controller_kpis(r.kpis) for n, r in res.runs.items()
+                    if r.kpis is not None and r.status == "done"}
+            results[case.name] = CaseResult(
+                case=case, status=res.status, success=res.success, message=res.message,
+                out=res.out, start=exp.period.start.isoformat(),
+                end=exp.period.end.isoformat(), currency=res.currency,
+                controllers={n: kpis[n] for n in names if n in kpis}, expected=names,
+                wall_s=_time.perf_counter() - t_case, experiment=res)
         _write(out_p, results, days=days, wall=_time.perf_counter() - t0)  # as it goes
     ok = all(c.success for c in results.values())
     failed = [f"{n}: {c.message}" for n, c in results.items() if not c.success]
