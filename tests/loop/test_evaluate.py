@@ -162,12 +162,21 @@ def test_checks_can_fail_and_pass_on_their_limits():
     # no cost check where the case has none; a failed run (no KPIs) fails every check
     assert "cost" not in check_row(_case(cost_reduction=None), good, base)
     assert not any(v["pass"] for v in check_row(_case(), None, base).values())
-    # command-quality KPIs, where the loop computes them
-    extra = check_row(_case(), {**good, "simultaneous_heat_cool_steps": 3,
-                                "switches_per_day": {"u_cc": 4.0, "u_hc": 9.0}},
-                      {**base, "switches_per_day": {"u_cc": 2.0, "u_hc": 4.0}})
-    assert extra["simultaneous_heat_cool"]["pass"] is False
-    assert extra["switches"] == {"value": 9.0, "limit": 8.0, "pass": False}
+    # command-quality KPIs, where the loop computes them: per actuator kind against the
+    # baseline's same kind (one the baseline never switches allows none)
+    extra = check_row(_case(), {**good, "simultaneous_steps": 3,
+                                "switches_per_day": {"cooling_coil": 4.0, "radiator": 9.0}},
+                      {**base, "switches_per_day": {"cooling_coil": 2.0, "radiator": 4.0}})
+    assert extra["simultaneous_heat_cool"] == {"value": 3.0, "limit": 0.0, "pass": False}
+    assert extra["switches"] == {"value": 9.0, "limit": 8.0, "pass": False,
+                                 "actuator": "radiator"}
+    ok = check_row(_case(), {**good, "simultaneous_steps": 0,
+                             "switches_per_day": {"cooling_coil": 4.0, "reheat_coil": 0.0}},
+                   {**base, "switches_per_day": {"cooling_coil": 2.0}})
+    assert ok["simultaneous_heat_cool"]["pass"] and ok["switches"]["pass"]
+    new = check_row(_case(), {**good, "switches_per_day": {"reheat_coil": 1.0}},
+                    {**base, "switches_per_day": {"cooling_coil": 2.0}})["switches"]
+    assert new == {"value": 1.0, "limit": 0.0, "pass": False, "actuator": "reheat_coil"}
 
 
 def test_rows_and_summary_follow_the_kpis(tmp_path: Path):

@@ -22,7 +22,8 @@ occupied discomfort and the worst violation, with the acceptance checks of the i
 - in sample (the reproduce month): occupied discomfort <= baseline + 0.3 K·h, worst violation
   <= 1 K, cost <= the baseline's;
 - where the run's KPIs have them: no step with simultaneous heating and cooling, and switches per
-  actuator per day at most twice the baseline's.
+  actuator kind per day at most twice the baseline's same kind (`switches_per_day`,
+  `simultaneous_steps`: :data:`COMMAND_KPIS`).
 
 A check compares two numbers and is ``True`` or ``False``; a check whose KPI is missing (a
 failed run) fails; a check whose KPI the loop does not compute is left out, and the verdict says
@@ -56,6 +57,7 @@ __all__ = [
     "ACCEPTED",
     "BASELINE",
     "CASES",
+    "COMMAND_KPIS",
     "CONTROLLERS",
     "CaseResult",
     "EvalCase",
@@ -188,33 +190,21 @@ def _finite(v: Any) -> Any:
     return v
 
 
-def _command_kpis(k: KPIs) -> dict[str, Any]:
-    """The command-quality KPIs where ``loop/kpi.py`` computes them: switches per actuator per
-    day and steps with simultaneous heating and cooling (fields or ``extra`` entries whose names
-    say so); absent ones are simply not there."""
-    d = k.to_dict()
-    found = {n: v for n, v in {**d.get("extra", {}), **d}.items()
-             if n != "extra" and ("switch" in n or "simultaneous" in n)}
-    return found
+#: The command-quality KPIs of ``loop/kpi.py`` (issue 12, part 5), reported and checked where
+#: the KPIs have them: switches per actuator kind and day (a dict), their maximum, and the steps
+#: with a heating actuator and the cooling coil both on.
+COMMAND_KPIS = ("switches_per_day", "switches_per_day_max", "simultaneous_steps")
 
 
 def controller_kpis(k: KPIs) -> dict[str, Any]:
-    """The evaluation's per-controller KPIs (JSON-able; NaN -> None)."""
+    """The evaluation's per-controller KPIs (JSON-able; NaN -> None); with an ``rbc-tuned``
+    run, its margin search (``tuning``)."""
     d = k.to_dict()
     out = {key: d[attr] for key, attr in _KPI_KEYS.items()}
-    out.update(_command_kpis(k))
+    out.update({key: d[key] for key in COMMAND_KPIS if key in d})
+    if isinstance(d.get("extra"), dict) and "tuning" in d["extra"]:
+        out["tuning"] = d["extra"]["tuning"]
     return _finite(out)
-
-
-def _switch_values(v: Any) -> list[float]:
-    """Switch counts of a KPI value: a number, or a mapping/list of numbers per actuator."""
-    if isinstance(v, dict):
-        v = list(v.values())
-    if isinstance(v, list | tuple):
-        return [float(x) for x in v if isinstance(x, int | float)]
-    if isinstance(v, int | float) and not isinstance(v, bool):
-        return [float(v)]
-    return []
 
 
 def _check(value: float | None, limit: float | None) -> dict[str, Any]:
@@ -244,15 +234,20 @@ def check_row(case: EvalCase, row: dict[str, Any] | None, base: dict[str, Any] |
         b_cost = num(base, "cost")
         checks["cost"] = _check(num(row, "cost"), None if b_cost is None
                                 else b_cost - case.cost_reduction * abs(b_cost))
-    for key in row:
-        if "simultaneous" in key:
-            checks["simultaneous_heat_cool"] = _check(num(row, key), 0.0)
-        elif "switch" in key and key in base:
-            mine, theirs = _switch_values(row[key]), _switch_values(base[key])
-            if mine and len(mine) == len(theirs):  # the worst actuator against its baseline
-                ratios = [m - case.switch_factor * t for m, t in zip(mine, theirs, strict=True)]
-                worst = max(range(len(ratios)), key=ratios.__getitem__)
-                checks["switches"] = _check(mine[worst], case.switch_factor * theirs[worst])
+    if "simultaneous_steps" in row:
+        checks["simultaneous_heat_cool"] = _check(num(row, "simultaneous_steps"), 0.0)
+    mine, theirs = row.get("switches_per_day"), base.get("switches_per_day")
+    if isinstance(mine, dict) and mine and isinstance(theirs, dict):
+        # per actuator kind against the baseline's same kind (a kind the baseline never
+        # switches allows none); the check reports the kind furthest over its limit
+        def excess(kind: str) -> float:
+            return float(mine[kind] or 0.0) - case.switch_factor * float(theirs.get(kind) or 0.0)
+
+        worst = max(mine, key=excess)
+        checks["switches"] = _check(
+            None if mine[worst] is None else float(mine[worst]),
+            case.switch_factor * float(theirs.get(worst) or 0.0))
+        checks["switches"]["actuator"] = worst
     return checks
 
 
@@ -400,13 +395,18 @@ def _verdict(row: dict[str, Any]) -> str:
     return "pass" if not failed else "fail (" + ", ".join(failed) + ")"
 
 
+#: the command-quality columns of :func:`kpis_table` (shown where a run has the KPI)
+_COMMAND_COLUMNS = (("switches_per_day_max", "switches/day (max)", "{:.1f}"),
+                    ("simultaneous_steps", "heat+cool steps", "{:d}"))
+
+
 def kpis_table(cases: dict[str, CaseResult]) -> str:
     """Markdown: each case's KPIs per controller (the command-quality KPIs where the loop
     computes them)."""
-    extra = list(dict.fromkeys(k for c in cases.values() for r in c.controllers.values()
-                               for k in r if "switch" in k or "simultaneous" in k))
+    extra = [col for col in _COMMAND_COLUMNS
+             if any(col[0] in r for c in cases.values() for r in c.controllers.values())]
     lines = ["| case | controller | cost | energy kWh | occ. discomfort K·h | discomfort K·h | "
-             "worst K | SI share | fallback steps | " + "".join(f"{k} | " for k in extra)
+             "worst K | SI share | fallback steps | " + "".join(f"{h} | " for _, h, _ in extra)
              + "wall s |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(extra) + "---:|"]
     for name, c in cases.items():
@@ -418,13 +418,7 @@ def kpis_table(cases: dict[str, CaseResult]) -> str:
                      _fmt(r.get("energy_kwh"), "{:.1f}"), _fmt(r.get("tdis_occupied_kh"), "{:.2f}"),
                      _fmt(r.get("tdis_kh"), "{:.2f}"), _fmt(r.get("max_violation_k"), "{:.2f}"),
                      _fmt(r.get("si_share"), "{:.1%}"), _fmt(r.get("fallback_steps"), "{:d}")]
-            for k in extra:
-                v = r.get(k)
-                if isinstance(v, dict):
-                    v = " / ".join(_fmt(x, "{:.1f}") for x in v.values())
-                elif isinstance(v, list | tuple):
-                    v = " / ".join(_fmt(x, "{:.1f}") for x in v)
-                cells.append(v if isinstance(v, str) else _fmt(v, "{:g}"))
+            cells += [_fmt(r.get(key), spec) for key, _, spec in extra]
             cells.append(_fmt(r.get("wall_s"), "{:.1f}"))
             lines.append(f"| {name} | {ctrl} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
