@@ -64,12 +64,12 @@ __all__ = [
     "EvaluationResult",
     "case_experiment",
     "case_table",
-    "kpis_table",
     "check_row",
     "check_shared",
     "controller_kpis",
     "evaluate",
     "evaluated_controllers",
+    "kpis_table",
     "summary_table",
 ]
 
