@@ -467,6 +467,7 @@ class EconomicMPC:
         self.nx, self.ny = self.model.nx, self.model.ny
         self._build()
         self.n_solves = 0
+        self.n_retries = 0  # warm starts that ended without an optimum and were re-run cold
 
     # -- layout ----------------------------------------------------------------------------
     def _cols(self) -> tuple[int, int, int, int]:
@@ -596,6 +597,7 @@ class EconomicMPC:
         self._h = h
         self._inf = inf
         self._kopt = highspy.HighsModelStatus.kOptimal
+        self._kinfeasible = highspy.HighsModelStatus.kInfeasible
         self._coef: dict[tuple[int, int], float] | None = coeffs
         self._disc = discretise(self.theta, self.dt)
         self._u_cols = np.arange(cu, cx, dtype=np.int32)
@@ -868,8 +870,21 @@ class EconomicMPC:
         except Exception as exc:  # noqa: BLE001 -- never raise inside the loop
             return self._failure("error", f"HiGHS raised {type(exc).__name__}: {exc}",
                                  t_start, backoff)
-        solve_time = _time.perf_counter() - t_run
         status = h.getModelStatus()
+        if status != self._kopt and warm_start and status != self._kinfeasible:
+            # a warm start can end without an optimum (HiGHS 'Unknown': measured a few times a
+            # month on the two-state LP, more on larger ones); once more from scratch
+            self.n_retries += 1
+            h.clearSolver()
+            h.setOptionValue("time_limit",
+                             float(h.getRunTime()) + float(self.options.time_limit))
+            try:
+                h.run()
+            except Exception as exc:  # noqa: BLE001 -- never raise inside the loop
+                return self._failure("error", f"HiGHS raised {type(exc).__name__}: {exc}",
+                                     t_start, backoff)
+            status = h.getModelStatus()
+        solve_time = _time.perf_counter() - t_run
         self.n_solves += 1
         if status != self._kopt:
             self._has_basis = False
