@@ -290,7 +290,7 @@ def _levenberg_marquardt(prob: _Problem, p0: np.ndarray, free: np.ndarray, lo: n
 def identify2(*, theta0: Theta2 | Theta2Like, lower: Theta2 | Theta2Like,
               upper: Theta2 | Theta2Like, data: SIData, area: float, dt: float, horizon: int,
               q_int_air_fraction: float = 0.5, noise: KalmanNoise | None = None,
-              max_iter: int = 30, ftol: float = 1e-4, xtol: float = 1e-5) -> SIResult2:
+              max_iter: int = 30, ftol: float = 1e-3, xtol: float = 1e-5) -> SIResult2:
     """Fit θ2 on the ``horizon``-step simulation error of ``data`` (module docstring).
 
     ``theta0`` is the warm start (the θ2 in force), ``lower``/``upper`` the bounds (positive).
