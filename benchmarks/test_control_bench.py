@@ -74,3 +74,36 @@ def test_bench_commands_meet_targets():
     assert si["n_samples"] == 2016
     assert si["theta_rel_err"] <= 0.02
     assert si["si_p50_ms"] <= 20.0
+
+
+def test_si2_2016(benchmark):
+    """The two-state fit on 7 days (issue 12): θ2 within 5 % from a start 0.5-2x off."""
+    from semantic_mpc.control.bench import THETA2_BESTEST, si2_dataset
+    from semantic_mpc.control.identification import SIData
+    from semantic_mpc.control.identification2 import identify2
+
+    d = si2_dataset(n_samples=2016)
+    f, area = float(d.pop("q_int_air_fraction")), float(d.pop("area"))
+    d.pop("t_mass")
+    d.pop("t_air")
+    data = SIData(**d)
+    truth = np.array(THETA2_BESTEST)
+
+    def fit():
+        return identify2(theta0=truth * [0.7, 1.5, 0.7, 0.5, 1.6, 0.6, 1.4], lower=truth * 0.1,
+                         upper=truth * 10, data=data, area=area, dt=300.0, horizon=96,
+                         q_int_air_fraction=f)
+
+    res = benchmark(fit)
+    assert res.success
+    np.testing.assert_allclose(res.theta2.as_tuple(), truth, rtol=0.05)
+
+
+def test_bench_si_2state_meets_target():
+    """``semantic-mpc bench si --model 2state``: <= 30 ms p50 (issue 12) in CPU time; the wall
+    time on a shared machine includes waiting for a core."""
+    si = run_si(model="2state")
+    assert si["n_samples"] == 2016 and si["horizon"] == 96
+    assert si["theta_rel_err"] <= 0.05
+    assert si["rmse_fit"] <= si["rmse_truth"] + 1e-4
+    assert si["si_cpu_p50_ms"] <= 30.0

@@ -16,9 +16,9 @@ Algorithm (:func:`identify2`):
    states, then a bounded least-squares fit (``scipy.optimize.least_squares``, trust-region
    reflective) in log-parameters of the residuals with those starts held, warm-started from
    the θ2 in force; stop when θ2 moves by less than ``outer_tol`` (relative).
-3. The residuals of all segments are simulated at once (a (P, S, 2) state, one matrix product
-   per step) and the Jacobian is a forward difference in log-parameters, all 7 perturbed
-   parameter sets simulated in the same batch.
+3. The residuals of all segments come at once from the filter's innovations (see
+   ``_Problem.errors``) and the Jacobian is a forward difference in log-parameters, all 7
+   perturbed parameter sets evaluated in the same batch.
 
 Identification may start on less than N_s of data (e.g. one day: ``H = min(horizon, N - 1)``);
 the bounds (``ControllerSetup.theta2_lower/upper``) keep it sane.
@@ -47,7 +47,6 @@ from semantic_mpc.control.rc2 import (
     continuous_batch,
     equivalent_1r1c,
     inputs_matrix,
-    response_batch,
     zoh_batch,
 )
 from semantic_mpc.control.setup import ControllerSetup
@@ -119,6 +118,8 @@ class _Problem:
         s, h = seg.y.shape
         self.s, self.h = s, h
         self.idx = seg.starts[:, None] + np.arange(h)[None, :]
+        lag = np.arange(h)[:, None] - np.arange(h)[None, :]
+        self._toep = np.where(lag >= 0, lag, h)
         # the filter needs every step: gaps in y are bridged linearly, unknown inputs held
         # (segments touching either are not fitted)
         self.y_filter = _fill(y)
@@ -128,26 +129,32 @@ class _Problem:
         a, g = continuous_batch(th, self.f)
         return zoh_batch(a, g, self.dt)
 
-    def simulate(self, th: np.ndarray) -> np.ndarray:
-        """Air temperatures (P, S, H) for parameter rows ``th`` (P, 7), all segments and
-        parameter sets at once, no Python loop over the steps."""
+    def errors(self, th: np.ndarray) -> np.ndarray:
+        """The k-step errors ``y_meas - y_sim`` (P, S, H) for parameter rows ``th`` (P, 7).
+
+        With the stationary filter ``x+[n+1] = ad x+[n] + w[n] + K nu[n]`` (``nu[n]`` the
+        innovation of ``y[n+1]``), the open-loop simulation from ``x+[s]`` differs from the
+        filter by the filtered innovations, so the segment errors are a causal FIR of the
+        innovations restarted at each segment: ``e[s, k] = sum_{j<=k} g[k-j] nu[s+j]`` with
+        ``g[0] = 1`` and ``g[m] = c ad^m K``. One filter pass over the window and one small
+        Toeplitz product per parameter set: no simulation loop, no second pass."""
         ad, gd = self.discretise(th)
+        p = th.shape[0]
         w_all = self.u_filter[None, :, :] @ gd.transpose(0, 2, 1)  # (P, N, 2)
         gain = stationary_gain_batch(ad, self.noise)
         xs = stationary_filter_batch(ad, w_all, self.y_filter, gain)
-        x0 = xs[:, self.seg.starts, :]  # (P, S, 2)
-        # open loop from zero over the whole window: z[n] = sum_j ad^(n-1-j) w[j]; a segment
-        # from step s with state x0 is then x[s+k] = ad^k (x0 - z[s]) + z[s+k]
-        src = np.zeros_like(w_all)
-        src[:, 1:, :] = w_all[:, :-1, :]
-        z = response_batch(ad, src)
-        mk = _first_row_powers(ad, self.h)  # (P, H+1, 2): c ad^m, m = 0..H
-        free = (x0 - z[:, self.seg.starts, :]) @ mk[:, 1:, :].transpose(0, 2, 1)
-        return free + z[:, self.idx + 1, 0]
+        prior = (xs[:, :-1, 0] * ad[:, 0, 0, None] + xs[:, :-1, 1] * ad[:, 0, 1, None]
+                 + w_all[:, :-1, 0])
+        nu = self.y_filter[None, 1:] - prior  # (P, N-1)
+        h = self.h
+        g = (_first_row_powers(ad, h - 1) @ gain[:, :, None])[:, :, 0]  # (P, H): c ad^m K
+        g[:, 0] = 1.0
+        toep = np.concatenate([g, np.zeros((p, 1))], axis=1)[:, self._toep]  # [k, j] = g[k-j]
+        return nu[:, self.idx] @ toep.transpose(0, 2, 1)
 
     def residuals(self, th: np.ndarray) -> np.ndarray:
         """(P, S*H) residuals ``y_meas - y_sim``."""
-        return (self.seg.y[None] - self.simulate(th)).reshape(th.shape[0], -1)
+        return self.errors(th).reshape(th.shape[0], -1)
 
 
 def _first_row_powers(ad: np.ndarray, n: int) -> np.ndarray:
@@ -368,7 +375,7 @@ def segment_errors2(theta: Theta2 | Theta2Like, data: SIData, *, area: float, dt
         return np.empty((0, seg.y.shape[1]))
     prob = _Problem(y, u, seg, dt=float(dt), f=float(q_int_air_fraction),
                     noise=noise or KalmanNoise())
-    return seg.y - prob.simulate(th[None])[0]
+    return prob.errors(th[None])[0]
 
 
 def window_rmse2(theta: Theta2 | Theta2Like, data: SIData, *, area: float, dt: float,

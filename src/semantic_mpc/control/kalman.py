@@ -311,12 +311,14 @@ def stationary_filter_batch(ad: np.ndarray, w: np.ndarray, y: np.ndarray, gain: 
     ad = np.asarray(ad, dtype=float)
     y = np.asarray(y, dtype=float).reshape(-1)
     p, n = ad.shape[0], y.size
-    m = np.zeros((p, 2, 2))
-    m[:, 0, 0] = 1.0 - gain[:, 0]
-    m[:, 1, 0] = -gain[:, 1]
-    m[:, 1, 1] = 1.0
-    f = m @ ad
+    k0, k1 = gain[:, 0, None], gain[:, 1, None]
+    # F = (I - K c) ad with c = [1, 0]
+    f = np.empty((p, 2, 2))
+    f[:, 0, :] = (1.0 - gain[:, 0, None]) * ad[:, 0, :]
+    f[:, 1, :] = ad[:, 1, :] - gain[:, 1, None] * ad[:, 0, :]
     src = np.empty((p, n, 2))
     src[:, 0, :] = y[0]
-    src[:, 1:, :] = w[:, :-1, :] @ m.transpose(0, 2, 1) + gain[:, None, :] * y[None, 1:, None]
+    w0, w1 = w[:, :-1, 0], w[:, :-1, 1]
+    src[:, 1:, 0] = (1.0 - k0) * w0 + k0 * y[None, 1:]
+    src[:, 1:, 1] = w1 - k1 * w0 + k1 * y[None, 1:]
     return response_batch(f, src)
