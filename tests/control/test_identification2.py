@@ -100,6 +100,11 @@ def test_setup_entry_point_and_errors(week: tuple[SIData, float, float]) -> None
     assert not short.success and short.status == "insufficient_data"
     e = segment_errors2(TRUTH, data, area=48.0, dt=300.0, horizon=96, q_int_air_fraction=f)
     assert e.shape == (19, 96)
+    # horizon 1: the filter's innovations, its first 3 h (mass = air) left out
+    e1 = segment_errors2(TRUTH, data[:289], area=48.0, dt=300.0, horizon=1,
+                         q_int_air_fraction=f)
+    assert e1.shape == (288 - 36, 1)
+    assert float(np.sqrt(np.mean(e1 ** 2))) < 0.1  # 0.05 K sensor noise
 
 
 # -- against the 1R1C on the BESTEST 600 plants (Denver July, 'windows' solar input) ------------

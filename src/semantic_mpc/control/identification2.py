@@ -10,8 +10,10 @@ current θ2 — which is how the controller starts each MPC solve.
 Algorithm (:func:`identify2`):
 
 1. Segments: ``n_seg = (N - 1) // H`` chained segments aligned to the *end* of the window (the
-   most recent data; the remainder at the start serves as the filter's burn-in), and with four or
-   more segments the first is dropped as burn-in too. A segment touching a NaN is dropped.
+   most recent data; the remainder at the start serves as the filter's burn-in); with four or
+   more segments the first is dropped as burn-in too, and so are those starting in the first
+   ``BURN_IN`` (36) steps while three or more remain (short horizons, e.g. H = 1 for the
+   innovations). A segment touching a NaN is dropped.
 2. Outer loop (at most ``max_outer``): run the filter with the θ2 in force, take the starting
    states, then a bounded least-squares fit (``scipy.optimize.least_squares``, trust-region
    reflective) in log-parameters of the residuals with those starts held, warm-started from
@@ -86,6 +88,10 @@ def _arrays(data: SIData, area: float) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(data.t_zone, dtype=float), u
 
 
+#: steps of the filter's start (mass = air) kept out of the residuals when the window allows
+BURN_IN = 36  # 3 h at dt = 300 s
+
+
 def _segments(y: np.ndarray, u: np.ndarray, horizon: int) -> Segments:
     n = y.size - 1
     h = max(1, min(int(horizon), n))
@@ -95,8 +101,11 @@ def _segments(y: np.ndarray, u: np.ndarray, horizon: int) -> Segments:
                         n_total=max(n, 0))
     offset = n - n_seg * h
     starts = offset + h * np.arange(n_seg)
-    if n_seg >= 4:
+    if n_seg >= 4:  # the filter's burn-in: the first segment, and at least BURN_IN steps
         starts = starts[1:]
+        late = starts[starts >= BURN_IN]
+        if late.size >= 3:
+            starts = late
     idx = starts[:, None] + np.arange(h)[None, :]
     seg_u = u[idx]
     seg_y = y[idx + 1]
