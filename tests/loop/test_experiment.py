@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from semantic_mpc.errors import ConfigError
-from semantic_mpc.loop.experiment import PRESETS, load_experiment, parse_experiment
+from semantic_mpc.loop.experiment import OURS, PRESETS, load_experiment, parse_experiment
 from semantic_mpc.loop.presets import (
     DEMO_TOML,
     EXAMPLES_DIR,
@@ -51,17 +51,21 @@ def test_minimal_file_parses_with_defaults(folder: Path):
     assert exp.building.graph == (folder / "g.ttl").resolve()
     (c,) = exp.controllers
     assert c.name == "mpc" and c.family == "mpc"
-    # None: the graph's settings (solar input, back-off) reach the controller
-    assert c.options.solar_input is None and c.options.back_off is None
+    # None: the graph's settings (solar input) reach the controller; the preset states the
+    # two-state model and the back-off chosen for it
+    assert c.options.solar_input is None and c.options.back_off == OURS["back_off"]
+    assert c.options.model == "2state" and c.options.offset_free
     assert c.options.capacity_mode == "effective" and c.options.si_mode == "event-relative"
+    legacy = PRESETS["mpc-1r1c"][1]
+    assert legacy == {"model": "1r1c"}  # the graph's back-off, SI after N_s
     assert exp.stores.resolve(Path("/o")).timeseries == "duckdb:/o/ts"
 
 
 def test_presets_paper_settings():
     fam, opts = PRESETS["mpc-paper"]
     assert fam == "mpc"
-    assert opts == {"solar_input": "ghi", "capacity_mode": "total", "si_mode": "event",
-                    "threshold": 0.1, "back_off": 0.0}
+    assert opts == {"model": "1r1c", "solar_input": "ghi", "capacity_mode": "total",
+                    "si_mode": "event", "threshold": 0.1, "back_off": 0.0}
     assert PRESETS["mpc-fixed"][1]["si_mode"] == "never"
     assert PRESETS["mpc-every-step"][1]["si_mode"] == "every_step"
 

@@ -28,7 +28,7 @@ def _violation(trace: pd.DataFrame) -> float:
 
 @pytest.fixture
 def baseline(loop_setup: ControllerSetup, tmp_path: Path):
-    c = ctrl("mpc", solar_input="ghi")
+    c = ctrl("mpc-1r1c", solar_input="ghi")
     res = run(loop_setup, c, tmp_path / "base", "duckdb::memory:", days=2.0)
     assert res.success and res.kpis.sensor_fault_steps == 0 and res.kpis.fallback_steps == 0
     return c, res

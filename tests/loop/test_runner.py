@@ -80,7 +80,7 @@ def test_rbc_runs_and_comparison(loop_setup: ControllerSetup, tmp_path: Path):
     assert r1.success, r1.message
     assert r1.kpis.si_count == 0 and np.isnan(r1.kpis.mpc_solve_p50_ms)
     assert r1.kpis.energy_kwh > 0
-    r2 = run(loop_setup, ctrl("mpc-fixed", solar_input="ghi"), tmp_path / "mpc",
+    r2 = run(loop_setup, ctrl("mpc-1r1c", solar_input="ghi", si_mode="never"), tmp_path / "mpc",
              "duckdb::memory:", days=0.5)
     assert r2.success and r2.kpis.si_count == 0
     c = comparison({"mpc": r2.kpis, "rbc-setback": r1.kpis})
@@ -88,13 +88,13 @@ def test_rbc_runs_and_comparison(loop_setup: ControllerSetup, tmp_path: Path):
     assert np.isnan(c["tdis_vs_rbc_paper"])
 
 
-@pytest.mark.parametrize("kind", ["mpc", "rbc-setback"])
+@pytest.mark.parametrize("kind", ["mpc-1r1c", "rbc-setback"])
 def test_resume_continues_bit_identically(loop_setup: ControllerSetup, tmp_path: Path,
                                           kind: str):
     """A run stopped mid-way and resumed equals the uninterrupted run bit for bit: the MPC
     (θ, trigger state, warm-start basis, plan) and rbc-setback (PI integrals, optimal-start
     latch) are restored from the checkpoint."""
-    c = ctrl(kind, solar_input="ghi", si_mode="event-relative") if kind == "mpc" else ctrl(kind)
+    c = ctrl(kind, solar_input="ghi", si_mode="event-relative") if kind == "mpc-1r1c" else ctrl(kind)
     full = run(loop_setup, c, tmp_path / "full", f"duckdb:{tmp_path / 'a.duckdb'}", days=1.5,
                checkpoint_every=3)
     part_out = tmp_path / "part"
@@ -114,13 +114,13 @@ def test_resume_continues_bit_identically(loop_setup: ControllerSetup, tmp_path:
         np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy(), err_msg=col)
     assert second.kpis.cost_eur == full.kpis.cost_eur
     assert second.kpis.si_count == full.kpis.si_count
-    if kind == "mpc":
+    if kind == "mpc-1r1c":
         assert full.kpis.si_count >= 1 and b["si"].to_numpy()[69:].any()
 
 
 def test_deterministic_for_a_seed_with_sensor_noise(loop_setup: ControllerSetup,
                                                     tmp_path: Path):
-    c = ctrl("mpc", solar_input="ghi")
+    c = ctrl("mpc-1r1c", solar_input="ghi")
     r = [run(loop_setup, c, tmp_path / f"r{i}", "duckdb::memory:", days=0.75, seed=s,
              sensor_noise=0.05) for i, s in enumerate((7, 7, 8))]
     t = [load_trace(tmp_path / f"r{i}") for i in range(3)]
@@ -137,18 +137,18 @@ def test_checkpoint_of_another_configuration_is_refused(loop_setup: ControllerSe
                                                         tmp_path: Path):
     from semantic_mpc.errors import LoopError
 
-    c = ctrl("mpc-fixed", solar_input="ghi")
+    c = ctrl("mpc-1r1c", solar_input="ghi", si_mode="never")
     run(loop_setup, c, tmp_path / "r", f"duckdb:{tmp_path / 'x.duckdb'}", days=0.5,
         max_steps=60, checkpoint_every=24)
     with pytest.raises(LoopError, match="checkpoint belongs to another configuration"):
-        run(loop_setup, ctrl("mpc-fixed", solar_input="ghi", back_off=0.3), tmp_path / "r",
+        run(loop_setup, ctrl("mpc-1r1c", solar_input="ghi", si_mode="never", back_off=0.3), tmp_path / "r",
             f"duckdb:{tmp_path / 'x.duckdb'}", days=0.5)
 
 
 def test_warm_up_under_the_baseline_is_not_stored_or_scored(loop_setup: ControllerSetup,
                                                            tmp_path: Path):
     ts = f"duckdb:{tmp_path / 'w.duckdb'}"
-    res = run(loop_setup, ctrl("mpc-fixed", solar_input="ghi"), tmp_path / "w", ts, days=0.25,
+    res = run(loop_setup, ctrl("mpc-1r1c", solar_input="ghi", si_mode="never"), tmp_path / "w", ts, days=0.25,
               warmup=6 * 3600.0)
     assert res.success and res.steps == 72
     with open_timeseries_store(ts) as store:
@@ -171,8 +171,8 @@ def test_rerun_of_a_complete_run_only_recomputes_kpis(loop_setup: ControllerSetu
 
 def test_noisy_forecasts_are_seeded_and_reach_only_the_mpc(loop_setup: ControllerSetup,
                                                             tmp_path: Path):
-    base = ctrl("mpc-fixed", solar_input="ghi")
-    noisy = ctrl("mpc-fixed", solar_input="ghi", forecast_mode="noisy")
+    base = ctrl("mpc-1r1c", solar_input="ghi", si_mode="never")
+    noisy = ctrl("mpc-1r1c", solar_input="ghi", si_mode="never", forecast_mode="noisy")
     r0 = run(loop_setup, base, tmp_path / "p", "duckdb::memory:", days=0.5)
     r1 = run(loop_setup, noisy, tmp_path / "n1", "duckdb::memory:", days=0.5, seed=4)
     r2 = run(loop_setup, noisy, tmp_path / "n2", "duckdb::memory:", days=0.5, seed=4)

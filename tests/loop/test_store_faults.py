@@ -69,7 +69,7 @@ def test_an_influxdb_restart_after_30_s_loses_and_doubles_nothing(
 
 def test_a_store_gone_for_good_stops_cleanly_and_the_resume_equals_an_uninterrupted_run(
         loop_setup: ControllerSetup, tmp_path: Path, influxd):
-    c = ctrl("mpc", solar_input="ghi")
+    c = ctrl("mpc-1r1c", solar_input="ghi")
     whole = run(loop_setup, c, tmp_path / "whole", f"duckdb:{tmp_path / 'w.duckdb'}",
                 days=DAYS, checkpoint_every=96)
     url = influxd.url("gone")

@@ -24,7 +24,7 @@ from semantic_mpc.errors import LoopError
 __all__ = ["run"]
 
 
-def run(*, controller: str = "mpc-every-step", out: str | Path | None = None) -> dict[str, Any]:
+def run(*, controller: str = "mpc-1r1c-every-step", out: str | Path | None = None) -> dict[str, Any]:
     """Run the benchmark; return its JSON-able result (raises LoopError when it is wrong)."""
     from semantic_mpc.loop.orchestrate import run_experiment
     from semantic_mpc.loop.presets import demo_experiment
@@ -45,7 +45,7 @@ def run(*, controller: str = "mpc-every-step", out: str | Path | None = None) ->
     n = k.steps
     if n != exp.period.steps:
         raise LoopError(f"bench loop: {n} of {exp.period.steps} steps ran")
-    if controller == "mpc-every-step" and not k.si_share == 1.0:
+    if controller.endswith("every-step") and not k.si_share == 1.0:
         raise LoopError(f"bench loop: SI ran on {k.si_share:.1%} of the eligible steps, not all")
     if not (math.isfinite(k.cost_eur) and k.cost_eur > 0 and k.tdis_occupied_kh < 5.0):
         raise LoopError(f"bench loop: implausible KPIs: cost {k.cost_eur}, occupied discomfort "

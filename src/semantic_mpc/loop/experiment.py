@@ -64,6 +64,7 @@ __all__ = [
     "BuildingSource",
     "ControllerConfig",
     "Experiment",
+    "OURS",
     "PRESETS",
     "PeriodConfig",
     "PlantConfig",
@@ -76,14 +77,23 @@ __all__ = [
 #: The preset controllers: kind -> (family, option overrides). Options left out take the
 #: family's defaults (:mod:`semantic_mpc.control.options`), which take the graph's controller
 #: settings (back-off, solar input, trigger threshold, penalties) where they are None.
+#: Our MPC (issue 12; chosen on the reproduce month only, docs/results.md "Tuning"): the
+#: two-state model with its Kalman filter, offset-free, identified from the first day on, the
+#: band tightened by the 0.99-quantile of the model's own k-step errors (the graph's fixed
+#: back-off as the prior), move suppression 0.002 EUR/kW.
+OURS: dict[str, Any] = {"model": "2state", "offset_free": True, "si_start_h": 24.0,
+                        "back_off": "horizon:0.99", "move_penalty": 0.002}
 PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     # our defaults
-    "mpc": ("mpc", {}),
+    "mpc": ("mpc", dict(OURS)),
+    "mpc-every-step": ("mpc", {**OURS, "si_mode": "every_step"}),
+    "mpc-fixed": ("mpc", {**OURS, "si_mode": "never"}),
+    # our earlier defaults on the paper's 1R1C (the graph's back-off, SI after N_s)
+    "mpc-1r1c": ("mpc", {"model": "1r1c"}),
+    "mpc-1r1c-every-step": ("mpc", {"model": "1r1c", "si_mode": "every_step"}),
     # the paper's exact settings: GHI solar input, total capacity, rho = 0.1 K absolute, no back-off
-    "mpc-paper": ("mpc", {"solar_input": "ghi", "capacity_mode": "total", "si_mode": "event",
-                          "threshold": 0.1, "back_off": 0.0}),
-    "mpc-every-step": ("mpc", {"si_mode": "every_step"}),
-    "mpc-fixed": ("mpc", {"si_mode": "never"}),
+    "mpc-paper": ("mpc", {"model": "1r1c", "solar_input": "ghi", "capacity_mode": "total",
+                          "si_mode": "event", "threshold": 0.1, "back_off": 0.0}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
     # the MPC service over HTTP (semantic_mpc.services.remote; needs url = "http://...")
