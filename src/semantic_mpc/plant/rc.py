@@ -21,7 +21,9 @@ Model (all parameters from the :class:`~semantic_mpc.buildings.BuildingDefinitio
   air; HVAC heat to the air (convective).
 
 Discretisation: exact (zero-order hold of the inputs over each step, matrix exponential),
-unconditionally stable. Warm-up: the first day is repeated free-floating (default gains)
+unconditionally stable. The discrete model is public (:meth:`ReferenceRCPlant.linear_model`,
+:meth:`ReferenceRCPlant.disturbance_increments`, :attr:`ReferenceRCPlant.state`): the
+``mpc-oracle`` controller plans with it, so its result is the bound no model can beat. Warm-up: the first day is repeated free-floating (default gains)
 ``warmup_days`` times before ``start``, as EnergyPlus does.
 
 Time: EPW hour ``h`` (pvlib labels it by its start) holds irradiance integrated over the hour
@@ -44,8 +46,8 @@ from semantic_mpc.buildings.definition import BuildingDefinition, Construction
 from semantic_mpc.errors import PlantError, ValidationError
 from semantic_mpc.plant.base import Measurement, Plant, check_period, check_weather
 
-__all__ = ["INTERIOR_FILM", "EXTERIOR_FILM", "RCNetwork", "ReferenceRCPlant", "rc_network",
-           "read_weather"]
+__all__ = ["INTERIOR_FILM", "EXTERIOR_FILM", "PlantLinearModel", "RCNetwork", "ReferenceRCPlant",
+           "rc_network", "read_weather"]
 
 log = logging.getLogger(__name__)
 
@@ -310,6 +312,23 @@ def _solar_inputs(building: BuildingDefinition, net: RCNetwork, weather: pd.Data
     return out
 
 
+@dataclass(frozen=True, kw_only=True)
+class PlantLinearModel:
+    """The plant's own discrete model at its step: ``x[i+1] = a x[i] + b q[i] + w[i]``,
+    ``y = c x``.
+
+    ``a`` (nx, nx) [-]; ``b`` (nx, m) [K/W] the state increment per W delivered by actuator j
+    (every actuator delivers convective heat to the air node: each column is the same);
+    ``c`` (1, nx) picks the zone air; ``names`` the nodes. ``w`` comes from
+    :meth:`ReferenceRCPlant.disturbance_increments`.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    names: tuple[str, ...]
+
+
 class ReferenceRCPlant(Plant):
     """Multi-node RC plant of ``building`` driven by an EPW weather file (pvlib).
 
@@ -327,6 +346,10 @@ class ReferenceRCPlant(Plant):
         Fraction of the transmitted solar given directly to the air (rest to the floor).
     warmup_days : int
         Free-floating repetitions of the first day before ``start``.
+    lookahead_steps : int or None
+        Steps after ``end`` whose disturbances are computed too, so that
+        :meth:`disturbance_increments` serves a prediction horizon up to the last step
+        (default: one day).
 
     ``Measurement.extras``: ``q_sol_trans`` [W] solar transmitted through the windows,
     ``t_floor_inner`` [°C] the floor's inner node.
@@ -334,7 +357,7 @@ class ReferenceRCPlant(Plant):
 
     def __init__(self, building: BuildingDefinition, *, weather: Any, start: Any, end: Any,
                  dt: float = 300.0, nodes_per_surface: int = 3, solar_to_air: float = 0.1,
-                 warmup_days: int = 10) -> None:
+                 warmup_days: int = 10, lookahead_steps: int | None = None) -> None:
         super().__init__()
         if not isinstance(building, BuildingDefinition):
             raise ValidationError(
@@ -350,7 +373,14 @@ class ReferenceRCPlant(Plant):
         data, meta = read_weather(self.weather, start=self.start, end=self.end)
         data = data.loc[self.start - pd.Timedelta(days=2):self.end + pd.Timedelta(days=2)]
         per_day = max(1, int(round(86400.0 / self.dt)))
-        mids = self.start + pd.to_timedelta((np.arange(self.n_steps) + 0.5) * self.dt, unit="s")
+        if lookahead_steps is None:
+            lookahead_steps = per_day
+        if (isinstance(lookahead_steps, bool) or not isinstance(lookahead_steps, int)
+                or not 0 <= lookahead_steps <= per_day):
+            raise ValidationError(f"lookahead_steps: expected an integer in [0, {per_day}] (one "
+                                  f"day), got {lookahead_steps!r}")
+        n_all = self.n_steps + lookahead_steps
+        mids = self.start + pd.to_timedelta((np.arange(n_all) + 0.5) * self.dt, unit="s")
         day_mids = self.start + pd.to_timedelta((np.arange(per_day) + 0.5) * self.dt, unit="s")
         inputs = _solar_inputs(building, self.network, data, meta, mids.append(day_mids))
         net = self.network
@@ -363,6 +393,7 @@ class ReferenceRCPlant(Plant):
         self._ghi = inputs["ghi"]
         self._q_sol_trans = inputs["q_sol_trans"]
         self._n_main = self.n_steps
+        self._n_known = n_all  # steps with known disturbances (the period + the look-ahead)
         self._per_day = per_day
         self._warmup_days = warmup_days
         frac = building.internal_gains_radiative_fraction
@@ -380,8 +411,39 @@ class ReferenceRCPlant(Plant):
         """Node temperatures [°C] (copy), node names in ``self.network.names``."""
         return self._x.copy()
 
+    def linear_model(self, m: int = 1) -> PlantLinearModel:
+        """The plant's discrete model with ``m`` actuators (:class:`PlantLinearModel`)."""
+        if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+            raise ValidationError(f"m: expected a number of actuators >= 1, got {m!r}")
+        n = len(self.network.capacity)
+        c = np.zeros((1, n))
+        c[0, 0] = 1.0
+        return PlantLinearModel(a=self._phi.copy(), b=np.tile(self._g_hvac[:, None], (1, m)),
+                                c=c, names=self.network.names)
+
+    def disturbance_increments(self, k: int, n: int, *, q_int: Any = None) -> np.ndarray:
+        """The increments ``w`` (n, nx) [K] of the plant's steps ``k .. k+n-1`` (k counted from
+        :meth:`reset`): weather, ground and solar, plus the internal gains ``q_int`` [W] per
+        step that the caller will apply (None: the plant's default gains, as :meth:`step`
+        with ``q_int=None``). Exact: ``state`` after step k is ``a x + b q + w[0]``."""
+        for name, v in (("k", k), ("n", n)):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+                raise ValidationError(f"{name}: expected an integer >= 0, got {v!r}")
+        if k + n > self._n_known:
+            raise PlantError(f"ReferenceRCPlant: disturbances of steps {k}..{k + n - 1} "
+                             f"requested, but only {self._n_known} are known ({self._n_main} "
+                             f"of the period + {self._n_known - self._n_main} look-ahead)")
+        if q_int is None:
+            qi = np.full(n, self._q_int_default)
+        else:
+            qi = np.asarray(q_int, dtype=float).reshape(-1)
+            if qi.shape != (n,) or not np.all(np.isfinite(qi)):
+                raise ValidationError(f"q_int: expected {n} finite values [W], got shape "
+                                      f"{qi.shape}")
+        return self._d[k:k + n] + np.outer(qi, self._g_int)
+
     def _reset(self) -> Measurement:
-        n0 = self._n_main
+        n0 = self._n_known
         x = np.full(len(self.network.capacity), float(np.mean(self._t_amb[n0:])) + 5.0)
         q0 = self._q_int_default
         for _ in range(self._warmup_days):
