@@ -52,7 +52,8 @@ def test_run_json_has_exactly_the_documented_keys(shared: Path, tmp_path: Path):
     assert r.returncode == 0, r.stderr[-2000:]
     doc = json.loads(r.stdout)
     assert set(doc) == {"controllers", "cost_vs_rbc_setback", "tdis_vs_rbc_paper", "si_share",
-                        "cost_diff_vs_every_step", "wall_s"}
+                        "cost_diff_vs_every_step", "oracle_share", "wall_s"}
+    assert doc["oracle_share"] is None  # no mpc-oracle in this run
     assert set(doc["controllers"]) == {"mpc", "rbc-setback", "rbc-paper"}
     for k in doc["controllers"].values():
         assert set(k) == KEYS

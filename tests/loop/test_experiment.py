@@ -12,6 +12,7 @@ from semantic_mpc.loop.experiment import PRESETS, load_experiment, parse_experim
 from semantic_mpc.loop.presets import (
     DEMO_TOML,
     EXAMPLES_DIR,
+    REPRODUCE_RC_TOML,
     REPRODUCE_TOML,
     demo_experiment,
     reproduce_experiment,
@@ -132,7 +133,8 @@ def test_period_and_building_checks(folder: Path):
 def test_examples_equal_the_embedded_presets():
     # the repository's examples/ links to the shipped package data: one copy of each file
     root = Path(__file__).resolve().parents[2]
-    for name, text in (("demo.toml", DEMO_TOML), ("reproduce.toml", REPRODUCE_TOML)):
+    for name, text in (("demo.toml", DEMO_TOML), ("reproduce.toml", REPRODUCE_TOML),
+                       ("reproduce-rc.toml", REPRODUCE_RC_TOML)):
         assert (root / "examples" / name).resolve() == (EXAMPLES_DIR / name).resolve()
         assert (EXAMPLES_DIR / name).read_text(encoding="utf-8") == text
 
@@ -155,6 +157,20 @@ def test_reproduce_experiment(shared: Path):
     assert exp.forecasts["price"].endswith("de_dayahead_2018_hourly.csv")
     with pytest.raises(ConfigError, match="--shared: .* has no data/ folder"):
         reproduce_experiment(shared / "data")
+
+
+def test_reproduce_experiment_on_the_rc_plant(shared: Path):
+    ep = reproduce_experiment(shared)
+    rc = reproduce_experiment(shared, plant="rc")
+    assert rc.plant.kind == "rc" and ep.plant.kind == "energyplus"
+    assert [c.name for c in rc.controllers] == ["mpc-oracle", "mpc", "rbc-setback", "rbc-paper"]
+    assert rc.controller("mpc-oracle").family == "oracle"
+    # the same month, weather, prices and gains as the EnergyPlus reproduction
+    assert rc.period == ep.period and rc.forecasts == ep.forecasts
+    assert rc.plant.options["weather"] == ep.plant.options["weather"]
+    assert rc.plant.options["internal_gains"] == ep.plant.options["internal_gains"]
+    with pytest.raises(ConfigError, match=r"--plant: expected one of \['energyplus', 'rc'\]"):
+        reproduce_experiment(shared, plant="fmu")
 
 
 def test_back_off_quantile_spec(folder: Path):

@@ -116,3 +116,32 @@ def test_errors_name_the_column_and_argument():
         compute_kpis(_trace(), dt=300.0, floor_area=-1)
     with pytest.raises(ValidationError, match="n_c: expected at least 1 step"):
         compute_kpis(_trace(), dt=300.0, floor_area=48.0, n_c=0)
+
+
+def test_oracle_share_of_the_saving_by_hand():
+    from semantic_mpc.loop.kpi import ORACLE_BASELINE, oracle_shares, oracle_table
+    from semantic_mpc.loop.orchestrate import comparison
+
+    def run(cost_eur_per_step: float) -> object:
+        tr = _trace(n=12)
+        # 1 kW for 12 steps = 1 kWh; the price sets the cost
+        tr["p_el"] = 1000.0
+        tr["price"] = cost_eur_per_step
+        return compute_kpis(tr, dt=300.0, floor_area=48.0)
+
+    # baseline 10, oracle 6, mpc 8.5 EUR: the oracle saves 4, mpc 1.5 of them = 37.5 %
+    kpis = {ORACLE_BASELINE: run(10.0), "mpc-oracle": run(6.0), "mpc": run(8.5)}
+    s = oracle_shares(kpis)
+    assert s is not None
+    assert s["mpc"] == pytest.approx(0.375, rel=1e-12)
+    assert s["mpc-oracle"] == pytest.approx(1.0) and s[ORACLE_BASELINE] == pytest.approx(0.0)
+    assert comparison(kpis)["oracle_share"] == s
+    table = oracle_table(kpis)
+    assert f"share of mpc-oracle's saving over {ORACLE_BASELINE}" in table
+    assert "| mpc | 8.50 | 0.00 | 37.5% |" in table
+    # no oracle (or no baseline) in the run: no share, no table
+    assert oracle_shares({"mpc": kpis["mpc"]}) is None and oracle_table({"mpc": kpis["mpc"]}) == ""
+    assert comparison({"mpc": kpis["mpc"]})["oracle_share"] is None
+    # an oracle that saves nothing has no share to give
+    flat = oracle_shares({ORACLE_BASELINE: run(6.0), "mpc-oracle": run(6.0), "mpc": run(7.0)})
+    assert flat is not None and math.isnan(flat["mpc"])

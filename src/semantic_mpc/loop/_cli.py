@@ -33,6 +33,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                                          "day-ahead prices)")
     p.add_argument("--shared", required=True, type=Path, help="the shared data folder")
     p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--plant", choices=("energyplus", "rc"), default="energyplus",
+                   help="the plant: EnergyPlus (default) or the reference RC plant, which "
+                        "also runs mpc-oracle (the bound) and reports each controller's share "
+                        "of its saving")
     p.add_argument("--timeseries", help="time-series store URL, e.g. influxdb://host:8086/db")
     p.add_argument("--controllers", help="comma-separated subset of the controllers")
     p.add_argument("--workers", type=int, help="parallel processes")
@@ -135,6 +139,8 @@ def _execute(exp: Any, args: argparse.Namespace, *, config: Path | None = None,
         print(res.kpi_markdown)
         print()
         for k, v in res.summary.items():
+            if k == "oracle_share" and isinstance(v, dict):
+                v = ", ".join(f"{n} {'-' if x is None else f'{x:.1%}'}" for n, x in v.items())
             if k != "controllers":
                 print(f"{k}: {'-' if v is None else (f'{v:.4f}' if isinstance(v, float) else v)}")
         if res.report_path is not None:
@@ -202,7 +208,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from semantic_mpc.loop.presets import EXAMPLES_DIR, reproduce_experiment
+    from semantic_mpc.loop.presets import EXAMPLES_DIR, REPRODUCE_PLANTS, reproduce_experiment
 
-    return _execute(reproduce_experiment(args.shared), args,
-                    config=EXAMPLES_DIR / "reproduce.toml", shared=args.shared)
+    return _execute(reproduce_experiment(args.shared, plant=args.plant), args,
+                    config=EXAMPLES_DIR / REPRODUCE_PLANTS[args.plant], shared=args.shared)

@@ -31,8 +31,9 @@ import numpy as np
 import pandas as pd
 
 from semantic_mpc.control.controller import make_controller
+from semantic_mpc.control.families import controller_family
 from semantic_mpc.control.setup import ControllerSetup
-from semantic_mpc.errors import LoopError, PlantError, SemanticMPCError
+from semantic_mpc.errors import ConfigError, LoopError, PlantError, SemanticMPCError
 from semantic_mpc.loop.checkpoint import (
     empty_trace,
     load_checkpoint,
@@ -117,6 +118,48 @@ def _build_plant(plant: PlantConfig | Callable[..., Any], setup: ControllerSetup
                                               building=building))
         return obj, plant_kind(plant.kind).actuated_gains(plant.options)
     return plant(start=start, end=end, dt=dt), True
+
+
+class _PlantAccess:
+    """What a ``needs_plant`` controller (``mpc-oracle``) reads from the plant, by loop step:
+    the plant's state, its linear model and its disturbance increments with the internal gains
+    the loop applies (``q_int_w`` [W] per loop step, None = the plant's own schedule)."""
+
+    def __init__(self, plant: Any, *, offset: int, q_int_w: np.ndarray | None) -> None:
+        self._plant = plant
+        self._offset = offset  # plant steps before loop step 0 (the warm-up)
+        self._q = q_int_w
+
+    @property
+    def state(self) -> np.ndarray:
+        return np.asarray(self._plant.state, dtype=float)
+
+    def linear_model(self, m: int) -> Any:
+        return self._plant.linear_model(m)
+
+    def disturbance_increments(self, k: int, n: int) -> np.ndarray:
+        q = None if self._q is None else self._q[k:k + n]
+        return np.asarray(self._plant.disturbance_increments(self._offset + k, n, q_int=q))
+
+
+_PLANT_ACCESS = ("state", "linear_model", "disturbance_increments")
+
+
+def _attach_plant(ctrl: Any, controller: ControllerConfig, plant: PlantConfig | Callable[..., Any],
+                  plant_obj: Any, *, offset: int, q_int_w: np.ndarray | None) -> None:
+    """Give a ``needs_plant`` controller the plant's model and state; ConfigError naming the
+    controller and the plant kind when the plant cannot give them."""
+    fam = controller_family(controller.family)
+    if fam is None or not fam.needs_plant:
+        return
+    missing = [a for a in _PLANT_ACCESS if not hasattr(plant_obj, a)]
+    if missing:
+        kind = plant.kind if isinstance(plant, PlantConfig) else type(plant_obj).__name__
+        raise ConfigError(f"controller {controller.name!r} ({controller.kind}) needs the plant's "
+                          f"own linear model and state, but plant kind {kind!r} cannot give "
+                          f"them (no {missing[0]}); use plant.kind = 'rc' (the reference RC "
+                          "plant) for it")
+    ctrl.attach_plant(_PlantAccess(plant_obj, offset=offset, q_int_w=q_int_w))
 
 
 def _redact(url: str) -> str:
@@ -213,6 +256,8 @@ def run_closed_loop(
                  name=f"time-series store {_redact(timeseries)}", outage_limit=store_outage_limit)
     ctrl = make_controller(controller.family, setup, options=opts)
     setpoint_mode = getattr(opts, "command_mode", "power") == "setpoint"
+    family = controller_family(controller.family) if controller.family != "mpc" else None
+    wants_horizon = controller.family == "mpc" or bool(family and family.needs_horizon)
     n_c = setup.n_c
     rng = np.random.default_rng(seed)
     noise = rng.normal(0.0, sensor_noise, n + 1) if sensor_noise > 0 else np.zeros(n + 1)
@@ -268,6 +313,12 @@ def run_closed_loop(
     try:
         plant_obj, actuated_gains = _build_plant(plant, setup, start=p_start, end=end, dt=dt,
                                                  data_dir=data_dir, building=building)
+        try:
+            _attach_plant(ctrl, controller, plant, plant_obj, offset=n_w,
+                          q_int_w=dist.q_int * area if actuated_gains else None)
+        except BaseException:
+            plant_obj.close()
+            raise
     except BaseException:
         store.close()
         raise
@@ -301,7 +352,7 @@ def run_closed_loop(
                 io.add(io.heat_id, t_k, band_lo[k])  # the set-points in force at t_k
                 io.add(io.cool_id, t_k, band_hi[k])
                 c0 = _time.perf_counter()
-                horizon = dist.horizon(k, n_c) if controller.family == "mpc" else None
+                horizon = dist.horizon(k, n_c) if wants_horizon else None
                 if horizon is not None and faults and injector.solver_down(k):
                     horizon = dataclasses.replace(horizon, price=np.full(n_c, np.nan))
                 dec = ctrl.step(k=k, time=t_k, t_zone=math.nan if reading is None else reading,

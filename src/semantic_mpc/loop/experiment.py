@@ -86,6 +86,9 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     "mpc-fixed": ("mpc", {"si_mode": "never"}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
+    # the bound: the MPC on the plant's own model, state and disturbances (plant kind "rc";
+    # semantic_mpc.control.oracle), no back-off
+    "mpc-oracle": ("oracle", {}),
     # the MPC service over HTTP (semantic_mpc.services.remote; needs url = "http://...")
     "remote": ("remote", {}),
 }

@@ -38,10 +38,14 @@ from semantic_mpc.errors import ValidationError
 
 __all__ = [
     "KPIs",
+    "ORACLE",
+    "ORACLE_BASELINE",
     "TRACE_COLUMNS",
     "compute_kpis",
     "kpi_table",
     "kpis_to_json",
+    "oracle_shares",
+    "oracle_table",
 ]
 
 #: Columns a trace must have (per step k, index = step start, tz-aware UTC):
@@ -251,6 +255,43 @@ def kpi_table(kpis: dict[str, KPIs], *, currency: str = "EUR") -> str:
             else:
                 cells.append(fmt.format(v))
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+#: the baseline the oracle's saving is measured against (issue 12: ``rbc-tuned`` once it is a
+#: preset; one constant, so switching is one line)
+ORACLE_BASELINE = "rbc-setback"
+#: the preset of the bound (the MPC on the plant's own model and state)
+ORACLE = "mpc-oracle"
+
+
+def oracle_shares(kpis: dict[str, KPIs], *, baseline: str = ORACLE_BASELINE,
+                  oracle: str = ORACLE) -> dict[str, float] | None:
+    """Each controller's share of the oracle's saving over the baseline:
+    ``(cost_baseline - cost_c) / (cost_baseline - cost_oracle)`` (1 = the bound, 0 = no better
+    than the baseline, < 0 = dearer than it; NaN when the oracle saves nothing). None when
+    the run has no oracle or no baseline."""
+    if baseline not in kpis or oracle not in kpis:
+        return None
+    base = kpis[baseline].cost_eur
+    saving = base - kpis[oracle].cost_eur
+    return {name: ((base - k.cost_eur) / saving if saving > 0 else math.nan)
+            for name, k in kpis.items()}
+
+
+def oracle_table(kpis: dict[str, KPIs], *, baseline: str = ORACLE_BASELINE,
+                 oracle: str = ORACLE, currency: str = "EUR") -> str:
+    """A Markdown table of :func:`oracle_shares` (cost, occupied discomfort, share), or "" when
+    the run has no oracle or no baseline."""
+    shares = oracle_shares(kpis, baseline=baseline, oracle=oracle)
+    if shares is None:
+        return ""
+    rows = [f"| controller | cost {currency} | tdis occ. K·h | share of {oracle}'s saving over "
+            f"{baseline} |", "|---|---:|---:|---:|"]
+    for name, k in kpis.items():
+        s = shares[name]
+        rows.append(f"| {name} | {k.cost_eur:.2f} | {k.tdis_occupied_kh:.2f} | "
+                    f"{'-' if not math.isfinite(s) else f'{s:.1%}'} |")
     return "\n".join(rows)
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "ExperimentResult",
     "apply_experiment",
     "comparison",
+    "oracle_names",
     "prepare_setups",
     "run_experiment",
     "setup_key",
@@ -149,13 +150,35 @@ def _worker(job: dict[str, Any]) -> RunResult:
                          f"{exc}", controller=job["controller"].name)
 
 
-def comparison(kpis: dict[str, KPIs]) -> dict[str, Any]:
+def oracle_names(controllers: tuple[ControllerConfig, ...] | list[ControllerConfig]
+                 ) -> tuple[str, str] | None:
+    """The names of the oracle (kind ``mpc-oracle``) and of the baseline its saving is measured
+    against (kind :data:`~semantic_mpc.loop.kpi.ORACLE_BASELINE`) among ``controllers``, the
+    preset's own name first; None when either is missing."""
+    from semantic_mpc.loop.kpi import ORACLE, ORACLE_BASELINE
+
+    def pick(kind: str) -> str | None:
+        names = [c.name for c in controllers if c.kind == kind]
+        return kind if kind in names else (names[0] if names else None)
+
+    oracle, base = pick(ORACLE), pick(ORACLE_BASELINE)
+    return None if oracle is None or base is None else (oracle, base)
+
+
+def comparison(kpis: dict[str, KPIs], *, oracle: tuple[str, str] | None = None
+               ) -> dict[str, Any]:
     """The headline figures of the issue (NaN where a controller is missing).
 
     ``cost_vs_rbc_setback`` = 1 - cost(mpc)/cost(rbc-setback); ``tdis_vs_rbc_paper`` =
     1 - tdis(mpc)/tdis(rbc-paper); ``si_share`` = SI runs of ``mpc`` over the steps after the
-    first N_s; ``cost_diff_vs_every_step`` = cost(mpc)/cost(mpc-every-step) - 1.
+    first N_s; ``cost_diff_vs_every_step`` = cost(mpc)/cost(mpc-every-step) - 1;
+    ``oracle_share`` = each controller's share of the oracle's saving over the baseline
+    (:func:`~semantic_mpc.loop.kpi.oracle_shares`; ``oracle`` = (oracle, baseline) names,
+    default the presets' names), None without an oracle or a baseline.
     """
+    from semantic_mpc.loop.kpi import ORACLE, ORACLE_BASELINE, oracle_shares
+
+    o_name, b_name = oracle or (ORACLE, ORACLE_BASELINE)
 
     def ratio(a: str, b: str, key: str) -> float:
         if a not in kpis or b not in kpis:
@@ -168,6 +191,7 @@ def comparison(kpis: dict[str, KPIs]) -> dict[str, Any]:
         "tdis_vs_rbc_paper": 1.0 - ratio("mpc", "rbc-paper", "tdis_kh"),
         "si_share": kpis["mpc"].si_share if "mpc" in kpis else math.nan,
         "cost_diff_vs_every_step": ratio("mpc", "mpc-every-step", "cost_eur") - 1.0,
+        "oracle_share": oracle_shares(kpis, baseline=b_name, oracle=o_name),
     }
 
 
@@ -241,11 +265,16 @@ def run_experiment(
         k = runs[c.name].kpis
         if k is not None:
             kpis[c.name] = k
-    summary = _summary(kpis, wall=_time.perf_counter() - t0)
-    from semantic_mpc.loop.kpi import kpi_table
+    o_names = oracle_names(chosen)
+    summary = _summary(kpis, wall=_time.perf_counter() - t0, oracle=o_names)
+    from semantic_mpc.loop.kpi import kpi_table, oracle_table
 
     currency = tariff_currency(next(iter(setups.values())))
     table = kpi_table(kpis, currency=currency)
+    if o_names is not None:
+        o_table = oracle_table(kpis, oracle=o_names[0], baseline=o_names[1], currency=currency)
+        if o_table:
+            table += "\n\n" + o_table
     kpi_json = out / "kpis.json"
     report_path = None
     if not complete:  # no table or report that would pretend the experiment finished
@@ -279,15 +308,23 @@ _JSON_KEYS = ("cost_eur", "energy_kwh", "tdis_kh", "tdis_occupied_kh", "max_viol
               "si_count", "si_share", "steps", "mpc_solve_p50_ms", "rmse_1step_k", "wall_s")
 
 
-def _summary(kpis: dict[str, KPIs], *, wall: float) -> dict[str, Any]:
+def _summary(kpis: dict[str, KPIs], *, wall: float, oracle: tuple[str, str] | None = None
+             ) -> dict[str, Any]:
     """The ``--json`` document of the issue (exactly these keys)."""
     ctrl = {}
     for name, k in kpis.items():
         d = k.to_dict()
         ctrl[name] = {key: d[key] for key in _JSON_KEYS}
-    return {"controllers": ctrl, **{k: (None if isinstance(v, float) and not math.isfinite(v)
-                                        else v) for k, v in comparison(kpis).items()},
+    return {"controllers": ctrl, **{k: _json_value(v)
+                                    for k, v in comparison(kpis, oracle=oracle).items()},
             "wall_s": wall}
+
+
+def _json_value(v: Any) -> Any:
+    """NaN -> None (JSON), also inside a mapping."""
+    if isinstance(v, dict):
+        return {k: _json_value(x) for k, x in v.items()}
+    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def _run_parallel(jobs: list[dict[str, Any]], n_workers: int,

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from semantic_mpc.errors import LoopError
+from semantic_mpc.loop.kpi import ORACLE, ORACLE_BASELINE
 
 __all__ = ["KPI_LABELS", "Report", "headline", "kpi_label", "load_trace", "write_report"]
 
@@ -231,6 +232,8 @@ _SUMMARY_LABELS: dict[str, tuple[str, str]] = {
     "tdis_vs_rbc_paper": ("discomfort reduction of mpc against rbc-paper", "%"),
     "si_share": ("identification share of mpc", "%"),
     "cost_diff_vs_every_step": ("cost of mpc over mpc-every-step, difference", "%"),
+    "oracle_share": (f"share of {ORACLE}'s cost saving over {ORACLE_BASELINE}, per controller",
+                     "%"),
     "wall_s": ("wall time [s]", ""),
 }
 
@@ -241,6 +244,11 @@ def _summary_items(summary: dict[str, Any]) -> str:
         if k == "controllers":
             continue
         name, kind = _SUMMARY_LABELS.get(k, (k.replace("_", " "), ""))
+        if k == "oracle_share" and isinstance(v, dict):
+            val = ", ".join(f"{n} {'-' if x is None or not math.isfinite(x) else f'{x:.1%}'}"
+                            for n, x in v.items())
+            items.append(f"<li>{html.escape(name)}: <b>{html.escape(val)}</b></li>")
+            continue
         if kind == "%" and isinstance(v, int | float) and math.isfinite(v):
             val = f"{v * 100:.1f} %"
         elif isinstance(v, dict | list):
