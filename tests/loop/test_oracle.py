@@ -4,7 +4,6 @@ plant without a model is refused by name."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -42,11 +41,10 @@ def run(setup: ControllerSetup, c: ControllerConfig, p: PlantConfig, out: Path, 
                            start=START, end=START + pd.Timedelta(days=days), out=out, **kw)
 
 
-@pytest.fixture(scope="module")
-def day_runs(loop_setup: ControllerSetup, shared_data: Path, tmp_path_factory):
-    out = tmp_path_factory.mktemp("oracle")
-    # the graph's 8 h horizon; 4 h in the shared fixture setup
-    setup = dataclasses.replace(loop_setup, prediction_horizon=8 * 3600.0)
+@pytest.fixture
+def day_runs(loop_setup: ControllerSetup, shared_data: Path, tmp_path: Path):
+    out = tmp_path
+    setup = loop_setup  # N_c = 4 h (the graph's is 8 h): a short test
     p = plant(shared_data)
     oracle = run(setup, ctrl("mpc-oracle"), p, out / "oracle", checkpoint_every=96)
     base = run(setup, ctrl(ORACLE_BASELINE), p, out / "base")
@@ -76,7 +74,7 @@ def test_oracle_needs_a_plant_with_a_model(loop_setup: ControllerSetup, shared_d
                                           r"plant's own linear model and state, but plant kind "
                                           r"'energyplus' cannot give them"):
         run(loop_setup, ctrl("mpc-oracle"), plant(shared_data, "energyplus"), tmp_path / "ep",
-            days=0.1)
+            days=0.25)
     # outside the loop (no plant attached): named, not a crash
     c = make_controller("oracle", loop_setup, options=OracleOptions())
     assert isinstance(c, OracleController)
