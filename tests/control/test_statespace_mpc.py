@@ -105,7 +105,7 @@ def test_move_penalty_smooths_the_plan_and_keeps_it_an_lp():
     rng = np.random.default_rng(6)
     inst = _inst(96, rng, price=np.tile([0.05, 0.3], 48))  # a price that invites chatter
     free = EconomicMPC(setup).solve(**inst)
-    smooth = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05)).solve(
+    smooth = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05, move_steps=None)).solve(
         **inst, u_prev=np.zeros(4))
     assert free.success and smooth.success
 
@@ -115,8 +115,17 @@ def test_move_penalty_smooths_the_plan_and_keeps_it_an_lp():
     assert total_moves(smooth.u) < 0.5 * total_moves(free.u)
     # the penalty is part of the objective: cost >= the energy + comfort part
     assert smooth.cost >= smooth.energy_cost - 1e-9
+    # penalised over the first hour only: that hour is smooth, the rest as free
+    hot = dict(inst, t_zone0=25.0)
+    free_hot = EconomicMPC(setup).solve(**hot)
+    near = EconomicMPC(setup, options=MPCOptions(move_penalty=0.05, move_steps=12)).solve(
+        **hot, u_prev=np.zeros(4))
+    assert near.success
+    assert total_moves(near.u[:12]) < 0.2 * total_moves(free_hot.u[:12])
     with pytest.raises(ValidationError, match="move_penalty"):
         MPCOptions(move_penalty=-1.0)
+    with pytest.raises(ValidationError, match="move_steps"):
+        MPCOptions(move_steps=0)
     with pytest.raises(ValidationError, match="u_prev"):
         EconomicMPC(setup, options=MPCOptions(move_penalty=0.05)).solve(**inst,
                                                                         u_prev=[0.0, 1.0])
@@ -145,7 +154,7 @@ def test_horizon_errors_learn_a_growing_bias_per_step():
     """A model that misses a constant heat gain under-predicts by more at each step ahead;
     the tightening of the upper bound grows along the horizon and the lower one stays 0."""
     n = 12
-    rec = HorizonErrors(n, window=50)
+    rec = HorizonErrors(n, window=50, refresh=1)
     rec.min_count = 10
     a, b, c = np.array([[0.95]]), np.array([[1e-4]]), np.array([[1.0]])
     true_w = 0.05 * 20.0 + 0.02  # the plant: +0.02 K per step the model does not know
@@ -167,7 +176,7 @@ def test_horizon_errors_learn_a_growing_bias_per_step():
     capped = rec.margins(0.9, cap=0.05, prior=prior)[1]
     assert capped.max() == pytest.approx(0.05)
     # a checkpoint restores the record exactly
-    other = HorizonErrors(n, window=50)
+    other = HorizonErrors(n, window=50, refresh=1)
     other.min_count = 10
     other.restore(rec.state())
     np.testing.assert_array_equal(other.margins(0.9, cap=5.0, prior=prior)[1], hi)

@@ -115,6 +115,9 @@ class MPCOptions:
     time_limit: HiGHS time limit per solve [s].
     move_penalty: EUR per kW of change in an actuator's purchased power between steps
         (:class:`EconomicMPC`; 0 = no move suppression).
+    move_steps: penalise the moves of the first ``move_steps`` steps only (None = all N_c;
+        the applied move is the first, the rest are re-planned every step; 24 = 2 h at 5-min
+        steps: the LP then needs 4 warm-started iterations instead of 15, bench mpc).
     net_opposing: cancel simultaneous heating and cooling in the plan (:func:`net_opposing`).
     min_count: 'horizon' back-off: errors a horizon step needs before its own quantile
         replaces the prior (``backoff_lower`` / ``backoff_upper``).
@@ -134,6 +137,7 @@ class MPCOptions:
     horizon: int | None = None
     time_limit: float = 10.0
     move_penalty: float = 0.0
+    move_steps: int | None = 24
     net_opposing: bool = True
     min_count: int = 36
     shift_basis: bool = False
@@ -165,6 +169,11 @@ class MPCOptions:
         if not (math.isfinite(self.move_penalty) and self.move_penalty >= 0):
             raise ValidationError(f"MPCOptions.move_penalty: expected a non-negative penalty in "
                                   f"EUR/kW, got {self.move_penalty!r}")
+        if self.move_steps is not None and (isinstance(self.move_steps, bool)
+                                            or not isinstance(self.move_steps, int)
+                                            or self.move_steps < 1):
+            raise ValidationError(f"MPCOptions.move_steps: expected a positive number of steps "
+                                  f"or None, got {self.move_steps!r}")
         if self.min_count < 1:
             raise ValidationError(f"MPCOptions.min_count: expected >= 1, got "
                                   f"{self.min_count!r}")
@@ -253,12 +262,16 @@ class HorizonErrors:
     step's state estimate) is advanced by the *model* with the *actual* inputs, so its error
     against the measurement is the model's own k-step error, not the plan's (later moves of a
     receding-horizon plan change) nor the forecast's. The last ``window`` errors of each k are
-    kept; :meth:`margins` turns them into per-step tightenings.
+    kept; :meth:`margins` turns them into per-step tightenings, recomputed every ``refresh``
+    updates (the quantiles of N x window errors cost more than the solve).
     """
 
-    def __init__(self, n: int, *, window: int = 288) -> None:
+    def __init__(self, n: int, *, window: int = 288, refresh: int = 12) -> None:
         self.n = int(n)
         self.window = int(window)
+        self.refresh = int(refresh)
+        self._updates = 0
+        self._cache: tuple[int, float, float, float, float, np.ndarray, np.ndarray] | None = None
         self._buf = np.full((self.n, self.window), np.nan)
         self._pos = np.zeros(self.n, dtype=int)
         self._count = np.zeros(self.n, dtype=int)
@@ -296,6 +309,7 @@ class HorizonErrors:
         self._sims[self._slot] = x_now
         self._ages[self._slot] = 0
         self._slot = (self._slot + 1) % self.n
+        self._updates += 1
 
     def margins(self, quantile: float, *, cap: float, prior: tuple[float, float]
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -303,6 +317,10 @@ class HorizonErrors:
         that would push the zone below (predicted minus measured) / above (measured minus
         predicted) the band, at least 0, non-decreasing along the horizon, capped at ``cap``;
         ``prior`` where fewer than :attr:`min_count` errors exist."""
+        c = self._cache
+        if (c is not None and self._updates - c[0] < self.refresh
+                and c[1:5] == (quantile, cap, prior[0], prior[1])):
+            return c[5], c[6]
         lo = np.full(self.n, float(prior[0]))
         hi = np.full(self.n, float(prior[1]))
         have = self._count >= self.min_count
@@ -316,6 +334,8 @@ class HorizonErrors:
             hi[have] = np.maximum(qs[1], 0.0)
         lo = np.minimum(np.maximum.accumulate(lo), cap)
         hi = np.minimum(np.maximum.accumulate(hi), cap)
+        self._cache = (self._updates, float(quantile), float(cap), float(prior[0]),
+                       float(prior[1]), lo, hi)
         return lo, hi
 
     min_count = 36
@@ -325,7 +345,9 @@ class HorizonErrors:
                         for row in self._buf],
                 "pos": self._pos.tolist(), "count": self._count.tolist(),
                 "sims": None if self._sims is None else self._sims.tolist(),
-                "ages": self._ages.tolist(), "slot": self._slot}
+                "ages": self._ages.tolist(), "slot": self._slot, "updates": self._updates,
+                "cache": None if self._cache is None else
+                [*self._cache[:5], self._cache[5].tolist(), self._cache[6].tolist()]}
 
     def restore(self, state: dict[str, Any]) -> None:
         self._buf = np.array([[math.nan if v is None else v for v in row]
@@ -336,6 +358,11 @@ class HorizonErrors:
         self._sims = None if state["sims"] is None else np.asarray(state["sims"], dtype=float)
         self._ages = np.asarray(state["ages"], dtype=int)
         self._slot = int(state["slot"])
+        self._updates = int(state.get("updates", 0))
+        c = state.get("cache")
+        self._cache = None if c is None else (int(c[0]), float(c[1]), float(c[2]), float(c[3]),
+                                              float(c[4]), np.asarray(c[5], dtype=float),
+                                              np.asarray(c[6], dtype=float))
 
 
 def _band(name: str, value: Any, n: int, ny: int) -> np.ndarray:
@@ -453,6 +480,12 @@ class EconomicMPC:
     def _moves(self) -> bool:
         return self.options.move_penalty > 0
 
+    @property
+    def n_moves(self) -> int:
+        """Leading horizon steps whose moves are penalised (``MPCOptions.move_steps``)."""
+        ms = self.options.move_steps
+        return self.n if ms is None else max(1, min(self.n, int(ms)))
+
     def _coeffs(self, model: LinearModel) -> dict[tuple[int, int], float]:
         """The model-dependent matrix entries {(row, col): value}: -b gain (u) and -a (x)."""
         n, m, nx = self.n, self.m, self.nx
@@ -476,7 +509,8 @@ class EconomicMPC:
         n, m, nx, ny = self.n, self.m, self.nx, self.ny
         cu, cx, cl, ch = self._cols()
         moves = self._moves
-        nmov = n * m if moves else 0
+        n_mv = self.n_moves
+        nmov = n_mv * m if moves else 0
         ncol = ch + n * ny + 2 * nmov
         r_lo, r_hi, r_mv = n * nx, n * nx + n * ny, n * nx + 2 * n * ny
         nrow = r_mv + nmov
@@ -491,10 +525,10 @@ class EconomicMPC:
                     if bg[r, j] != 0.0:
                         index.append(i * nx + r)
                         value.append(-bg[r, j])
-                if moves:
+                if moves and i < n_mv:
                     index.append(r_mv + i * m + j)
                     value.append(1.0)
-                    if i + 1 < n:
+                    if i + 1 < n_mv:
                         index.append(r_mv + (i + 1) * m + j)
                         value.append(-1.0)
                 starts.append(len(index))
@@ -534,7 +568,7 @@ class EconomicMPC:
         cost[cl:ch] = self.mu[0] * self.dt / 3600.0
         cost[ch:ch + n * ny] = self.mu[1] * self.dt / 3600.0
         if moves:
-            w = self.options.move_penalty * np.tile(self.p_max / 1000.0, n)
+            w = self.options.move_penalty * np.tile(self.p_max / 1000.0, n_mv)
             cost[ch + n * ny:] = np.concatenate([w, w])
         lower = np.zeros(ncol)
         upper = np.full(ncol, inf)
