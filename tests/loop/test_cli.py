@@ -79,6 +79,8 @@ def test_cli_errors_are_one_line(tmp_path: Path):
                                "file not found"
     r = _cli("reproduce", "--shared", str(tmp_path), "--out", str(tmp_path / "o"))
     assert r.returncode == 1 and "has no data/ folder" in r.stderr
+    r = _cli("reproduce", "--plant", "rc", "--shared", str(tmp_path), "--out", str(tmp_path / "o"))
+    assert r.returncode == 1 and "has no data/ folder" in r.stderr
     assert "Traceback" not in r.stderr
 
 
