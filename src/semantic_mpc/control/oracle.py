@@ -111,8 +111,8 @@ class OracleController:
     """The economic MPC on the plant's own model and state (module docstring).
 
     :meth:`attach_plant` must be called before the first :meth:`step` (the loop does it).
-    A warm-started solve that fails is repeated from scratch; one that fails again falls back
-    to the rule-based controller (``rbc-setback``) for that step.
+    A failed solve (after the MPC's own retry from scratch) falls back to the rule-based
+    controller (``rbc-setback``) for that step.
     """
 
     def __init__(self, setup: ControllerSetup, *, options: OracleOptions | None = None) -> None:
@@ -125,7 +125,6 @@ class OracleController:
         self._pending: dict[str, Any] | None = None  # an MPC state restored before attaching
         self.fallback = RuleBasedController(self.setup, mode="setback")
         self.n_solver_failures = 0
-        self.n_retries = 0  # solves repeated from scratch after a warm start failed
 
     def attach_plant(self, plant: PlantAccess) -> None:
         """Plan with ``plant``'s model, state and disturbances from now on."""
@@ -162,12 +161,11 @@ class OracleController:
         out = ControlDecision(u=np.zeros(len(self.setup.actuators)))
         res: MPCResult | None
         try:
-            res = self._solve(y0, x, w, horizon, warm_start=True)
-            if not res.success:
-                # HiGHS now and then ends a warm-started solve of this 19-state LP without an
-                # optimum ("Unknown"); from scratch it finds one
-                self.n_retries += 1
-                res = self._solve(y0, x, w, horizon, warm_start=False)
+            # (a warm start that ends without an optimum is re-run from scratch by the MPC:
+            # EconomicMPC.n_retries)
+            res = self.mpc.solve(t_zone0=y0, t_amb=horizon.t_amb, solar=horizon.solar,
+                                 q_int=horizon.q_int, price=horizon.price,
+                                 t_lower=horizon.t_lower, t_upper=horizon.t_upper, x0=x, w=w)
             why = ""
         except ValidationError as exc:
             res, why = None, str(exc)
@@ -190,18 +188,11 @@ class OracleController:
         log.warning("step %d: mpc-oracle: %s", k, out.message)
         return out
 
-    def _solve(self, y0: float, x: np.ndarray, w: np.ndarray, horizon: Horizon, *,
-               warm_start: bool) -> MPCResult:
-        assert self.mpc is not None
-        return self.mpc.solve(t_zone0=y0, t_amb=horizon.t_amb, solar=horizon.solar,
-                              q_int=horizon.q_int, price=horizon.price, t_lower=horizon.t_lower,
-                              t_upper=horizon.t_upper, x0=x, w=w, warm_start=warm_start)
-
     def state(self) -> dict[str, Any]:
         """The warm start and the fallback's state (JSON-serialisable)."""
         mpc = self.mpc.state() if self.mpc is not None else self._pending
         return {"mpc": mpc, "fallback": self.fallback.state(),
-                "n_solver_failures": self.n_solver_failures, "n_retries": self.n_retries}
+                "n_solver_failures": self.n_solver_failures}
 
     def restore(self, state: dict[str, Any]) -> None:
         """Restore a :meth:`state` (before or after :meth:`attach_plant`)."""
@@ -213,7 +204,6 @@ class OracleController:
                 self.mpc.restore(mpc)
         self.fallback.restore(state["fallback"])
         self.n_solver_failures = int(state.get("n_solver_failures", 0))
-        self.n_retries = int(state.get("n_retries", 0))
 
 
 def _factory(setup: ControllerSetup, options: Any) -> OracleController:
