@@ -96,6 +96,9 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
                           "si_mode": "event", "threshold": 0.1, "back_off": 0.0}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
+    # the bound: the MPC on the plant's own model, state and disturbances (plant kind "rc";
+    # semantic_mpc.control.oracle), no back-off
+    "mpc-oracle": ("oracle", {}),
     # the MPC service over HTTP (semantic_mpc.services.remote; needs url = "http://...")
     "remote": ("remote", {}),
 }
