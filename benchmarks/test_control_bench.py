@@ -63,7 +63,15 @@ def test_bench_commands_meet_targets():
     """The JSON of ``semantic-mpc bench mpc|si`` (targets of issue 6, medians)."""
     mpc = run_mpc()
     assert set(mpc) == {"n_steps", "ours_p50_ms", "linprog_p50_ms", "cvxpy_p50_ms",
-                        "casadi_ipopt_p50_ms", "max_rel_obj_diff"}
+                        "casadi_ipopt_p50_ms", "max_rel_obj_diff", "moves_penalty_eur_per_kw",
+                        "moves_steps", "moves_ours_p50_ms", "moves_linprog_p50_ms",
+                        "moves_cvxpy_p50_ms", "moves_max_rel_obj_diff", "peers_warm_started"}
+    # move suppression (issue 12): <= 1.5 ms and >= 3x faster than the cold peers
+    assert mpc["moves_max_rel_obj_diff"] <= 1e-6
+    assert mpc["moves_ours_p50_ms"] <= 1.5
+    assert mpc["moves_linprog_p50_ms"] >= 3 * mpc["moves_ours_p50_ms"]
+    assert mpc["moves_cvxpy_p50_ms"] >= 3 * mpc["moves_ours_p50_ms"]
+    assert mpc["peers_warm_started"] is False
     assert mpc["n_steps"] == 96
     assert mpc["max_rel_obj_diff"] <= 1e-6
     assert mpc["ours_p50_ms"] <= 1.0

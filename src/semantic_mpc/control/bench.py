@@ -293,10 +293,11 @@ BENCH_MOVE_PENALTY = 0.002
 
 
 def _move_peers(setup: ControllerSetup, insts: list[MPCInstance], u_prev: list[np.ndarray],
-                penalty: float, ref: list[float]) -> dict[str, Any]:
-    """linprog and cvxpy on the LP with move suppression (written independently of
-    control.mpc: ``|u[i] - u[i-1]|`` as ``dp - dn`` in linprog, ``cp.abs`` in cvxpy); neither
-    is warm-started (their HiGHS interfaces take no basis); the cvxpy problem is built once."""
+                penalty: float, ref: list[float], n_mv: int) -> dict[str, Any]:
+    """linprog and cvxpy on the LP with move suppression over the first ``n_mv`` steps
+    (written independently of control.mpc: ``|u[i] - u[i-1]|`` as ``dp - dn`` in linprog,
+    ``cp.abs`` in cvxpy); neither is warm-started (their HiGHS interfaces take no basis); the
+    cvxpy problem is built once."""
     import cvxpy as cp
     import scipy.sparse as sp
     from scipy.optimize import linprog
@@ -304,14 +305,17 @@ def _move_peers(setup: ControllerSetup, insts: list[MPCInstance], u_prev: list[n
     n, m = setup.n_c, len(setup.actuators)
     base = _LinprogModel(setup)
     wm = penalty * np.abs([a.q_max for a in setup.actuators]) / 1000.0
-    # moves: u[i] - u[i-1] - dp[i] + dn[i] = 0 (u[-1] = u_prev on the right-hand side)
-    eye_nm = sp.identity(n * m, format="csr")
-    shift = sp.diags([np.ones((n - 1) * m)], [-m], shape=(n * m, n * m))
+    # moves: u[i] - u[i-1] - dp[i] + dn[i] = 0 for i < n_mv (u[-1] = u_prev on the rhs)
+    k = n_mv * m
+    sel = sp.hstack([sp.identity(k, format="csr"), sp.csr_matrix((k, (n - n_mv) * m))])
+    shift = sp.diags([np.ones(k - m)], [-m], shape=(k, k))
+    eye_k = sp.identity(k, format="csr")
     nx = n + 2 * n  # T, s_lo, s_hi
-    mov = sp.hstack([eye_nm - shift, sp.csr_matrix((n * m, nx)), -eye_nm, eye_nm])
-    a_eq = sp.vstack([sp.hstack([base.a_eq, sp.csr_matrix((n, 2 * n * m))]), mov], format="csc")
-    a_ub = sp.hstack([base.a_ub, sp.csr_matrix((2 * n, 2 * n * m))], format="csc")
-    bounds = base.bounds + [(0.0, None)] * (2 * n * m)
+    mov = sp.hstack([sel - sp.hstack([shift, sp.csr_matrix((k, (n - n_mv) * m))]),
+                     sp.csr_matrix((k, nx)), -eye_k, eye_k])
+    a_eq = sp.vstack([sp.hstack([base.a_eq, sp.csr_matrix((n, 2 * k))]), mov], format="csc")
+    a_ub = sp.hstack([base.a_ub, sp.csr_matrix((2 * n, 2 * k))], format="csc")
+    bounds = base.bounds + [(0.0, None)] * (2 * k)
     p0 = _peer_data(setup, _zero_instance(n))
     u = cp.Variable((n, m), nonneg=True)
     t = cp.Variable(n + 1)
@@ -319,10 +323,10 @@ def _move_peers(setup: ControllerSetup, insts: list[MPCInstance], u_prev: list[n
     sh = cp.Variable(n, nonneg=True)
     t0, e, cu = cp.Parameter(), cp.Parameter(n), cp.Parameter((n, m))
     lo, hi, up = cp.Parameter(n), cp.Parameter(n), cp.Parameter((1, m))
-    du = cp.vstack([u[:1] - up, u[1:] - u[:-1]])
+    du = cp.vstack([u[:1] - up, u[1:n_mv] - u[:n_mv - 1]])
     prob = cp.Problem(cp.Minimize(
         cp.sum(cp.multiply(cu, u)) + p0["cs"][0] * cp.sum(sl) + p0["cs"][1] * cp.sum(sh)
-        + cp.sum(cp.multiply(np.tile(wm, (n, 1)), cp.abs(du)))),
+        + cp.sum(cp.multiply(np.tile(wm, (n_mv, 1)), cp.abs(du)))),
         [u <= 1, t[0] == t0, t[1:] == p0["a"] * t[:-1] + p0["b"] * (u @ p0["gain"]) + e,
          t[1:] + sl >= lo, t[1:] - sh <= hi])
     times: dict[str, list[float]] = {"linprog": [], "cvxpy": []}
@@ -330,8 +334,8 @@ def _move_peers(setup: ControllerSetup, insts: list[MPCInstance], u_prev: list[n
     for inst, u0, r in zip(insts, u_prev, ref, strict=True):
         t_start = _time.perf_counter()
         args = base.args(inst)
-        c = np.concatenate([args["c"], np.tile(wm, n), np.tile(wm, n)])
-        b_eq = np.concatenate([args["b_eq"], u0, np.zeros((n - 1) * m)])
+        c = np.concatenate([args["c"], np.tile(wm, n_mv), np.tile(wm, n_mv)])
+        b_eq = np.concatenate([args["b_eq"], u0, np.zeros(k - m)])
         res = linprog(c=c, A_ub=a_ub, b_ub=args["b_ub"], A_eq=a_eq, b_eq=b_eq, bounds=bounds,
                       method="highs")
         times["linprog"].append(_time.perf_counter() - t_start)
@@ -411,14 +415,14 @@ def run_mpc(*, n_steps: int = 96, seed: int = 0) -> dict[str, float | int]:
         mv_obj.append(res.cost)
         u_prev = mv._h.getSolution().col_value[:len(setup.actuators)]
         u_prev = np.asarray(u_prev, dtype=float)
-    peers = _move_peers(setup, insts, mv_prev, BENCH_MOVE_PENALTY, mv_obj)
+    peers = _move_peers(setup, insts, mv_prev, BENCH_MOVE_PENALTY, mv_obj, mv.n_moves)
     if peers["max_diff"] > 1e-6:
         raise SolverError(f"bench mpc: peers disagree with our optimum with move suppression "
                           f"(max relative objective difference {peers['max_diff']:.3g} > 1e-6)")
     return {"n_steps": n_steps, "ours_p50_ms": p50(ours_t),
             "linprog_p50_ms": p50(times["linprog"]), "cvxpy_p50_ms": p50(times["cvxpy"]),
             "casadi_ipopt_p50_ms": p50(times["casadi"]), "max_rel_obj_diff": float(max_diff),
-            "moves_penalty_eur_per_kw": BENCH_MOVE_PENALTY,
+            "moves_penalty_eur_per_kw": BENCH_MOVE_PENALTY, "moves_steps": mv.n_moves,
             "moves_ours_p50_ms": p50(mv_t),
             "moves_linprog_p50_ms": p50(peers["times"]["linprog"]),
             "moves_cvxpy_p50_ms": p50(peers["times"]["cvxpy"]),
