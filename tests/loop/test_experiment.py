@@ -58,7 +58,7 @@ def test_minimal_file_parses_with_defaults(folder: Path):
     assert c.options.model == "2state" and c.options.offset_free
     assert c.options.capacity_mode == "effective" and c.options.si_mode == "event-relative"
     legacy = PRESETS["mpc-1r1c"][1]
-    assert legacy == {"model": "1r1c"}  # the graph's back-off, SI after N_s
+    assert legacy == {"model": "1r1c", "move_penalty": 0.0}  # the graph's back-off, SI after N_s
     assert exp.stores.resolve(Path("/o")).timeseries == "duckdb:/o/ts"
 
 
@@ -66,7 +66,7 @@ def test_presets_paper_settings():
     fam, opts = PRESETS["mpc-paper"]
     assert fam == "mpc"
     assert opts == {"model": "1r1c", "solar_input": "ghi", "capacity_mode": "total",
-                    "si_mode": "event", "threshold": 0.1, "back_off": 0.0}
+                    "si_mode": "event", "threshold": 0.1, "back_off": 0.0, "move_penalty": 0.0}
     assert PRESETS["mpc-fixed"][1]["si_mode"] == "never"
     assert PRESETS["mpc-every-step"][1]["si_mode"] == "every_step"
 

@@ -80,20 +80,23 @@ __all__ = [
 #: Our MPC (issue 12; chosen on the reproduce month only, docs/results.md "Tuning"): the
 #: two-state model with its Kalman filter, offset-free, identified from the first day on, the
 #: band tightened by the 0.99-quantile of the model's own k-step errors (the graph's fixed
-#: back-off as the prior), move suppression 0.002 EUR/kW.
+#: back-off as the prior); move suppression is the graph's (smpc:movePenalty).
 OURS: dict[str, Any] = {"model": "2state", "offset_free": True, "si_start_h": 24.0,
-                        "back_off": "horizon:0.99", "move_penalty": 0.002}
+                        "back_off": "horizon:0.99"}
 PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     # our defaults
     "mpc": ("mpc", dict(OURS)),
     "mpc-every-step": ("mpc", {**OURS, "si_mode": "every_step"}),
     "mpc-fixed": ("mpc", {**OURS, "si_mode": "never"}),
-    # our earlier defaults on the paper's 1R1C (the graph's back-off, SI after N_s)
-    "mpc-1r1c": ("mpc", {"model": "1r1c"}),
-    "mpc-1r1c-every-step": ("mpc", {"model": "1r1c", "si_mode": "every_step"}),
+    # our earlier defaults on the paper's 1R1C (the graph's back-off, SI after N_s, no move
+    # suppression)
+    "mpc-1r1c": ("mpc", {"model": "1r1c", "move_penalty": 0.0}),
+    "mpc-1r1c-every-step": ("mpc", {"model": "1r1c", "move_penalty": 0.0,
+                                    "si_mode": "every_step"}),
     # the paper's exact settings: GHI solar input, total capacity, rho = 0.1 K absolute, no back-off
     "mpc-paper": ("mpc", {"model": "1r1c", "solar_input": "ghi", "capacity_mode": "total",
-                          "si_mode": "event", "threshold": 0.1, "back_off": 0.0}),
+                          "si_mode": "event", "threshold": 0.1, "back_off": 0.0,
+                          "move_penalty": 0.0}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
     # the bound: the MPC on the plant's own model, state and disturbances (plant kind "rc";
