@@ -141,6 +141,13 @@ def test_the_case_files_parse_with_the_evaluated_controllers(shared: Path):
     assert seen["denver-jul-600"].sensor_noise == 0.0
     short = case_experiment(CASES[1], shared=shared, days=1.5)
     assert short.period.steps == 432
+    # --plant rc: the same case on the reference RC plant, with the oracle first
+    rc = case_experiment(CASES[4], shared=shared, plant="rc")
+    assert rc.plant.kind == "rc" and rc.plant.options["case"] == "900"
+    assert [c.name for c in rc.controllers] == ["mpc-oracle", *names]
+    assert rc.period == jan.period and rc.forecasts == jan.forecasts
+    with pytest.raises(ConfigError, match=r"--plant: expected one of \['energyplus', 'rc'\]"):
+        case_experiment(CASES[4], shared=shared, plant="fmu")
 
 
 def _case(**kw: object) -> EvalCase:

@@ -48,8 +48,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                                         "July TOU and Stuttgart January, Cases 600 and 900, "
                                         "noisy sensor) against the reproduce month")
     p.add_argument("--shared", required=True, type=Path, help="the shared data folder")
-    p.add_argument("--out", type=Path, default=Path("out/evaluate"),
-                   help="output folder (default: out/evaluate)")
+    p.add_argument("--out", type=Path, help="output folder (default: out/evaluate, "
+                                            "out/evaluate-rc with --plant rc)")
+    p.add_argument("--plant", choices=("energyplus", "rc"), default="energyplus",
+                   help="the cases' EnergyPlus plant (default) or the reference RC plant, "
+                        "which also runs mpc-oracle and reports each controller's share of "
+                        "its saving (the case's headroom)")
     p.add_argument("--cases", help="comma-separated subset of the cases (default: all)")
     p.add_argument("--controllers", help="comma-separated subset of the controllers (the "
                                          "baseline is always run)")
@@ -237,9 +241,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     progress, finish = _progress(enabled=not args.json)
     try:
-        ev = evaluate(args.shared, args.out, cases=split(args.cases), days=args.days,
+        out = args.out or Path("out/evaluate" + ("-rc" if args.plant == "rc" else ""))
+        ev = evaluate(args.shared, out, cases=split(args.cases), days=args.days,
                       controllers=split(args.controllers), workers=args.workers,
-                      report=args.report, progress=progress)
+                      report=args.report, plant=args.plant, progress=progress)
     finally:
         finish()
     if args.json:

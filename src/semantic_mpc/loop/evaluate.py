@@ -62,6 +62,7 @@ __all__ = [
     "CaseResult",
     "EvalCase",
     "EvaluationResult",
+    "PLANTS",
     "case_experiment",
     "case_table",
     "check_row",
@@ -83,6 +84,10 @@ CONTROLLERS: tuple[str, ...] = ("mpc", "mpc-every-step", "mpc-paper", "rbc-setba
                                 "rbc-tuned")
 #: The controller whose checks are the case's acceptance verdict.
 ACCEPTED = "mpc"
+#: ``--plant``: the cases' EnergyPlus plant, or the reference RC plant of the same case, where
+#: ``mpc-oracle`` (the MPC on the plant's own model and state) also runs and each controller's
+#: share of its saving over the baseline shows the headroom of the case.
+PLANTS = ("energyplus", "rc")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -145,14 +150,23 @@ def evaluated_controllers(subset: list[str] | None = None) -> list[str]:
 
 
 def case_experiment(case: EvalCase, *, shared: Path, days: float | None = None,
-                    controllers: list[str] | None = None) -> Experiment:
+                    controllers: list[str] | None = None, plant: str = "energyplus"
+                    ) -> Experiment:
     """The case's experiment with the evaluated controllers, shortened to ``days`` (from its
-    start) when given."""
+    start) when given; on the RC plant (``plant="rc"``) with ``mpc-oracle`` as well."""
+    from semantic_mpc.loop.kpi import ORACLE
     from semantic_mpc.loop.presets import EXAMPLES_DIR
 
+    if plant not in PLANTS:
+        raise ConfigError(f"--plant: expected one of {list(PLANTS)}, got {plant!r}")
     path = EXAMPLES_DIR / case.file
     data = dict(load_toml(path, what="experiment file"))
-    data["controllers"] = {n: {} for n in evaluated_controllers(controllers)}
+    names = evaluated_controllers(controllers)
+    if plant == "rc":
+        data["plant"] = {**data.get("plant", {}), "kind": "rc"}
+        names = list(dict.fromkeys([ORACLE, *names]))
+        data["name"] = f"{data.get('name', case.name)} (RC plant)"
+    data["controllers"] = {n: {} for n in names}
     exp = parse_experiment(data, source=str(path), base=path.parent, shared=shared)
     exp = dataclasses.replace(exp, path=path)
     if days is not None:
@@ -270,6 +284,8 @@ class CaseResult:
     wall_s: float
     #: the controllers that were run; one whose run failed has a row whose checks fail
     expected: list[str] = field(default_factory=list)
+    #: each controller's share of ``mpc-oracle``'s saving over the baseline (RC plant only)
+    oracle_share: dict[str, float] | None = None
     experiment: ExperimentResult | None = None
 
     def rows(self) -> list[dict[str, Any]]:
@@ -287,6 +303,8 @@ class CaseResult:
                 "max_violation_k": r.get("max_violation_k"),
                 "cost_vs_baseline": None, "tdis_occupied_diff_kh": None,
                 "checks": {}, "pass": None}
+            if self.oracle_share is not None:
+                row["oracle_share"] = self.oracle_share.get(name)
             if base is not None and name != BASELINE:
                 bc, c = base.get("cost"), r.get("cost")
                 if isinstance(bc, int | float) and isinstance(c, int | float) and bc:
@@ -318,6 +336,7 @@ class CaseResult:
             "acceptance": None if acc is None else {"controller": ACCEPTED,
                                                     "pass": acc["pass"],
                                                     "checks": acc["checks"]},
+            **({} if self.oracle_share is None else {"oracle_share": self.oracle_share}),
         })
 
 
@@ -332,6 +351,7 @@ class EvaluationResult:
     out: Path
     wall_s: float
     days: float | None = None
+    plant: str = "energyplus"
     json_path: Path | None = None
     markdown_path: Path | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -371,6 +391,7 @@ class EvaluationResult:
         return _finite({
             "status": self.status, "success": self.success, "message": self.message,
             "baseline": BASELINE, "accepted_controller": ACCEPTED, "days": self.days,
+            "plant": self.plant,
             "out": str(self.out), "wall_s": self.wall_s,
             "cases": {n: c.to_dict() for n, c in self.cases.items()},
             "table": self.rows(), "summary": self.summary()})
@@ -426,19 +447,22 @@ def kpis_table(cases: dict[str, CaseResult]) -> str:
 
 def case_table(rows: list[dict[str, Any]]) -> str:
     """Markdown: one row per case and controller, the checks' verdict in the last column."""
+    oracle = any("oracle_share" in r for r in rows)
     lines = [f"| case | sample | controller | cost | vs {BASELINE} | occ. discomfort K·h | "
-             f"Δ vs {BASELINE} K·h | worst K | checks |",
-             "|---|---|---|---:|---:|---:|---:|---:|---|"]
+             f"Δ vs {BASELINE} K·h | worst K | "
+             + ("share of the oracle's saving | " if oracle else "") + "checks |",
+             "|---|---|---|---:|---:|---:|---:|---:|" + ("---:|" if oracle else "") + "---|"]
     for r in rows:
         cost = _fmt(r["cost"], "{:.2f}")
         if cost != "-":
             cost += f" {r['currency']}"
+        share = f"{_fmt(r.get('oracle_share'), '{:.1%}')} | " if oracle else ""
         lines.append(
             f"| {r['case']} | {r['sample']} | {r['controller']} | {cost} | "
             f"{_fmt(r['cost_vs_baseline'], '{:+.1%}')} | "
             f"{_fmt(r['tdis_occupied_kh'], '{:.2f}')} | "
             f"{_fmt(r['tdis_occupied_diff_kh'], '{:+.2f}')} | "
-            f"{_fmt(r['max_violation_k'], '{:.2f}')} | {_verdict(r)} |")
+            f"{_fmt(r['max_violation_k'], '{:.2f}')} | {share}{_verdict(r)} |")
     return "\n".join(lines)
 
 
@@ -487,6 +511,7 @@ def evaluate(
     controllers: list[str] | None = None,
     workers: int | None = None,
     report: bool = False,
+    plant: str = "energyplus",
     progress: ProgressCallback | None = None,
 ) -> EvaluationResult:
     """Run the evaluation cases and write ``evaluation.json`` and ``evaluation.md`` to ``out``.
@@ -500,6 +525,8 @@ def evaluate(
             always added).
         workers: parallel processes per case (default: the case file's).
         report: also write each case's HTML report and figures.
+        plant: "energyplus" (the cases' plant) or "rc": the same cases on the reference RC
+            plant with ``mpc-oracle``, the bound (:data:`PLANTS`).
         progress: ``f(label, steps_done, steps_total)``; the label is ``case/controller``.
 
     Raises:
@@ -509,7 +536,8 @@ def evaluate(
     shared_p = check_shared(shared)
     chosen = [_case(n) for n in dict.fromkeys(cases)] if cases else list(CASES)
     names = evaluated_controllers(controllers)
-    exps = [(c, case_experiment(c, shared=shared_p, days=days, controllers=names))
+    exps = [(c, case_experiment(c, shared=shared_p, days=days, controllers=names,
+                                plant=plant))
             for c in chosen]  # every file validated before the first run
     out_p = Path(out).resolve()
     out_p.mkdir(parents=True, exist_ok=True)
@@ -520,6 +548,7 @@ def evaluate(
             def prog(ctrl: str, k: int, n: int, _c: str = case.name) -> None:
                 progress(f"{_c}/{ctrl}", k, n)
         t_case = _time.perf_counter()
+        run_names = [c.name for c in exp.controllers]
         try:
             res = run_experiment(exp, out_p / case.name, workers=workers, progress=prog,
                                  report=report)
@@ -529,33 +558,45 @@ def evaluate(
                 case=case, status="failed", success=False, message=str(exc),
                 out=out_p / case.name, start=exp.period.start.isoformat(),
                 end=exp.period.end.isoformat(), currency="-", controllers={},
-                expected=names, wall_s=_time.perf_counter() - t_case)
+                expected=run_names, wall_s=_time.perf_counter() - t_case)
         else:
-            kpis = {n: controller_kpis(r.kpis) for n, r in res.runs.items()
+            done = {n: r.kpis for n, r in res.runs.items()
                     if r.kpis is not None and r.status == "done"}
+            kpis = {n: controller_kpis(k) for n, k in done.items()}
             results[case.name] = CaseResult(
                 case=case, status=res.status, success=res.success, message=res.message,
                 out=res.out, start=exp.period.start.isoformat(),
                 end=exp.period.end.isoformat(), currency=res.currency,
-                controllers={n: kpis[n] for n in names if n in kpis}, expected=names,
-                wall_s=_time.perf_counter() - t_case, experiment=res)
-        _write(out_p, results, days=days, wall=_time.perf_counter() - t0)  # as it goes
+                controllers={n: kpis[n] for n in run_names if n in kpis},
+                expected=run_names, wall_s=_time.perf_counter() - t_case, experiment=res,
+                oracle_share=_oracle_share(done))
+        _write(out_p, results, days=days, wall=_time.perf_counter() - t0,  # as it goes
+               plant=plant)
     ok = all(c.success for c in results.values())
     failed = [f"{n}: {c.message}" for n, c in results.items() if not c.success]
     ev = EvaluationResult(status="done" if ok else "failed", success=ok,
                           message="; ".join(failed) if failed else f"{len(results)} cases run",
-                          cases=results, out=out_p, days=days,
+                          cases=results, out=out_p, days=days, plant=plant,
                           wall_s=_time.perf_counter() - t0)
     ev.json_path, ev.markdown_path = _write(out_p, results, days=days, wall=ev.wall_s, ev=ev)
     return ev
 
 
+def _oracle_share(kpis: dict[str, KPIs]) -> dict[str, float] | None:
+    """Each controller's share of the oracle's saving over :data:`BASELINE`
+    (:func:`~semantic_mpc.loop.kpi.oracle_shares`), None without an oracle run."""
+    from semantic_mpc.loop.kpi import oracle_shares
+
+    return oracle_shares(kpis, baseline=BASELINE)
+
+
 def _write(out: Path, results: dict[str, CaseResult], *, days: float | None, wall: float,
-           ev: EvaluationResult | None = None) -> tuple[Path, Path]:
+           ev: EvaluationResult | None = None, plant: str = "energyplus") -> tuple[Path, Path]:
     if ev is None:
         ok = all(c.success for c in results.values())
         ev = EvaluationResult(status="running", success=ok, message=f"{len(results)} cases so "
-                              "far", cases=results, out=out, days=days, wall_s=wall)
+                              "far", cases=results, out=out, days=days, wall_s=wall,
+                              plant=plant)
     jp, mp = out / "evaluation.json", out / "evaluation.md"
     jp.write_text(json.dumps(ev.to_dict(), indent=2), encoding="utf-8")
     mp.write_text(ev.markdown() + "\n", encoding="utf-8")
