@@ -32,7 +32,7 @@ from semantic_mpc.choices import (
 )
 from semantic_mpc.control.rbc import RBCConfig
 from semantic_mpc.control.setup import ControllerSetup
-from semantic_mpc.errors import ConfigError
+from semantic_mpc.errors import ConfigError, ValidationError
 
 __all__ = [
     "FAMILIES",
@@ -106,11 +106,24 @@ class MPCControllerOptions:
 
 @dataclass(frozen=True, kw_only=True)
 class RBCControllerOptions:
-    """Options of the rule-based family: ``mode`` ("paper" or "setback") and the
-    :class:`~semantic_mpc.control.rbc.RBCConfig` (set-points, gains, optimal start)."""
+    """Options of the rule-based family: ``mode`` ("paper" or "setback"), the
+    :class:`~semantic_mpc.control.rbc.RBCConfig` (set-points, dead-band, gains, optimal start)
+    and the margin search of ``rbc-tuned`` (:mod:`semantic_mpc.loop.tuning`).
+
+    tune: the experiment searches ``config.band_margin`` [K] (the occupied set-points moved
+        inward from the comfort band) for the smallest margin whose closed loop keeps the
+        occupied discomfort within ``tune_target`` [K h] over the evaluated period.
+    tune_target: the occupied discomfort the margin must keep [K h] (0.5).
+    tune_resolution: the margin's resolution [K] (0.1).
+    tune_max_trials: most closed-loop trials of the search (6).
+    """
 
     mode: str = "paper"
     config: RBCConfig = field(default_factory=RBCConfig)
+    tune: bool = False
+    tune_target: float = 0.5
+    tune_resolution: float = 0.1
+    tune_max_trials: int = 6
 
 
 #: family -> options class
@@ -181,18 +194,38 @@ def _parse_mpc(data: Mapping[str, Any], where: str) -> MPCControllerOptions:
     return opts
 
 
+_RBC_TUNE = {"tune", "tune_target", "tune_resolution", "tune_max_trials"}
+#: RBCConfig numbers that may be 0 (the others must be > 0)
+_RBC_NON_NEGATIVE = ("warmup_min_lead", "warmup_max_lead", "deadband", "band_margin")
+
+
 def _parse_rbc(data: Mapping[str, Any], where: str) -> RBCControllerOptions:
     mode = "paper"
     cfg: dict[str, Any] = {}
+    tune: dict[str, Any] = {}
     for opt, value in data.items():
         key = f"{where}.{opt}"
         if opt == "mode":
             mode = check_choice(value, RBC_MODES, name=key)
             continue
+        if opt in _RBC_TUNE:
+            if opt == "tune":
+                if not isinstance(value, bool):
+                    raise ConfigError(f"{key}: expected true or false, got {value!r}")
+                tune[opt] = value
+            elif opt == "tune_max_trials":
+                if isinstance(value, bool) or not isinstance(value, int) or not 2 <= value <= 20:
+                    raise ConfigError(f"{key}: expected an integer from 2 to 20, got {value!r}")
+                tune[opt] = value
+            else:
+                tune[opt] = _number(value, key, strict=True)
+            continue
         if opt not in _RBC_FIELDS:
             raise ConfigError(f"{key}: unknown option for a rbc controller; expected one of "
-                              f"{sorted({'mode', *_RBC_FIELDS})}")
-        if opt == "heating_order":
+                              f"{sorted({'mode', *_RBC_TUNE, *_RBC_FIELDS})}")
+        if value is None and _RBC_FIELDS[opt].default is None:  # "none": the derived rule
+            cfg[opt] = None
+        elif opt == "heating_order":
             if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
                 raise ConfigError(f"{key}: expected a list of actuator kinds, got {value!r}")
             cfg[opt] = tuple(value)
@@ -206,13 +239,23 @@ def _parse_rbc(data: Mapping[str, Any], where: str) -> RBCControllerOptions:
                 raise ConfigError(f"{key}: expected a set-point in degC, got {value!r}")
             cfg[opt] = float(value)
         else:
-            cfg[opt] = _number(value, key, strict=opt not in ("warmup_min_lead",
-                                                               "warmup_max_lead"))
+            cfg[opt] = _number(value, key, strict=opt not in _RBC_NON_NEGATIVE)
+    if cfg.get("band_margin") is not None:
+        fixed = sorted({"heating_setpoint", "cooling_setpoint"} & set(data))
+        if fixed:
+            raise ConfigError(f"{where}.{fixed[0]}: give either band_margin or the occupied "
+                              "set-points, not both")
+    if tune.get("tune") and cfg.get("band_margin") is not None:
+        raise ConfigError(f"{where}.band_margin: the margin of a tuned controller (tune = true) "
+                          "is found by the search; leave it out")
     try:
         config = RBCConfig(**cfg)
-    except Exception as exc:  # RBCConfig's own checks (set-point order, leads)
-        raise ConfigError(f"{where}: {exc}") from None
-    return RBCControllerOptions(mode=mode, config=config)
+    except ValidationError as exc:  # RBCConfig's own checks (set-point order, leads)
+        msg = str(exc)
+        if msg.startswith("RBCConfig."):
+            raise ConfigError(f"{where}.{msg[len('RBCConfig.'):]}") from None
+        raise ConfigError(f"{where}: {msg}") from None
+    return RBCControllerOptions(mode=mode, config=config, **tune)
 
 
 def parse_options(family: str, data: Mapping[str, Any], *,

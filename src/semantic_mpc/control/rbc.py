@@ -1,11 +1,14 @@
-"""Rule-based baselines (DESIGN §6): ``rbc-paper`` and ``rbc-setback``.
+"""Rule-based baselines (DESIGN §6): ``rbc-paper``, ``rbc-setback`` and (tuned by the loop,
+:mod:`semantic_mpc.loop.tuning`) ``rbc-tuned``.
 
-Both run an ASHRAE Guideline 36-style occupied sequence: a PI heating loop to the heating
+All run an ASHRAE Guideline 36-style occupied sequence: a PI heating loop to the heating
 set-point (the delivered heat demand is filled radiator first, then heating coil, then reheat
 coil) and a PI cooling loop to the cooling set-point (cooling coil). Outside occupied hours
 ``paper`` switches everything off ("unoccupied-off", as in the paper; a lightweight zone then
 floats far out of the band) and ``setback`` keeps the same loops on set-back set-points
-(17.5 / 31.5 degC), the comfort-equivalent baseline.
+(17.5 / 31.5 degC), the comfort-equivalent baseline. ``band_margin`` places the occupied
+set-points at the comfort band's edges moved inward by a margin (``rbc-tuned``: the smallest
+margin that keeps occupied discomfort within a target, found by a search).
 
 Optimal start (``setback`` mode, on by default): as in Guideline 36's warm-up / cool-down modes,
 the occupied set-points are switched on early enough that the zone reaches them at the start of
@@ -15,6 +18,49 @@ over an assumed warm-up (``warmup_rate``) or cool-down (``cooldown_rate``) rate,
 strictly unoccupied-off (no warm-up): the paper's baseline (an ASHRAE sequence with
 "Unoccupied-Off" mode, its section on results) states no warm-up, so ``rbc-paper`` keeps the
 paper's rule; ``optimal_start=True`` turns it on in ``paper`` mode as a variant.
+
+PI gains from the zone (unless set): the loops are tuned on the setup's own 1R1C prior θ0
+(gain R_w0 [K/W], time constant R_w0 C_z0 [s]) with the SIMC rules (Skogestad, "Simple analytic
+rules for model reduction and PID controller tuning", J. Process Control 13 (2003) 291-309):
+
+- ``kp = C_z0 / tau_c`` [W/K]: a 1 K error asks for the power that moves the zone's capacity
+  by 1 K in the closed-loop time constant ``tau_c`` (``pi_time_constant``; default
+  ``max(30 min, 6 dt)``). For a zone that is lag-dominant (R_w0 C_z0 >> tau_c: 5.4 h against
+  30 min for Case 600) this is SIMC's ``kc = tau / (k tau_c)`` with the zone seen as an
+  integrator of slope 1/C_z0.
+- ``ti = min(R_w0 C_z0, 2 tau_c)`` [s]: SIMC's ``min(tau, 4 tau_c)`` with the factor 2
+  instead of 4. On the integrating approximation the closed loop then has
+  ``s^2 + s/tau_c + 1/(2 tau_c^2)`` as characteristic polynomial: damping 1/sqrt(2) (4 gives
+  1, critically damped, but rejects a solar load half as fast, and an RBC has no forecast of
+  it).
+- the actuators' power enters through the proportional band ``Q_max / kp`` (the error at
+  which a loop's proportional part alone is at full power; Case 600 with the default
+  ``tau_c``: 3.4 K heating, 4.2 K cooling) and the anti-windup limit; ``kp`` is capped at
+  ``Q_max / min_proportional_band`` (0.5 K) so that a zone with small actuators does not get
+  a loop that acts on/off.
+- why ``tau_c`` is not shorter: C_z0 holds the capacity that a change of the zone temperature
+  moves over hours. Within one 5-min step the HVAC heat moves the air node and the surfaces'
+  first layers only: on the reference RC plant of Case 600 one step at full heating (3.9 kW)
+  raised the zone air 3.4 K where C_z0 (2.08 MJ/K) predicts 0.56 K, i.e. the capacity seen
+  within a step is about 6 times smaller. A loop's per-step gain on that fast node is
+  ``kp dt / C_fast`` = 6 dt / tau_c: 1 at the default (an error is corrected in about one
+  step without overshoot), 2 is the limit of stability. Measured on that plant (4 July days,
+  the set-back RBC): tau_c = 30 min moves the heating-minus-cooling command by 6.3 full-scale
+  units per day, tau_c = 20 min by 67 (it rings from full cooling to off every step); the
+  fixed 1500 W/K, Ti 1800 s of the first version (per-step gain about 1.2) by 58. On the
+  EnergyPlus plant of the same zone all three are calm. ``6 dt`` keeps the per-step gain
+  at 1 for longer steps.
+
+Dead-band (``deadband``, 1 K): the heating and cooling set-points in force are at least this far
+apart (checked), and the two loops are interlocked so that no step heats and cools at once:
+when both loops ask for power (an integral that has not yet decayed), the loop whose
+set-point the zone is nearer to or beyond (the larger signed error) keeps its output, the other
+is set to zero and its integral cleared; a loop's integral is also cleared whenever the other
+one delivers. ASHRAE 90.1-2016 (section 6.4.3.1.2, as stated in PNNL's ConStrain rule
+``ZoneTempControl``, https://pnnl.github.io/ConStrain/ZoneTempControl.html) asks for a 5 degF
+(2.8 K) dead-band on thermostats that control both heating and cooling; the default here is narrower on purpose
+(``rbc-tuned`` may bring the set-points up to 1 K of each other); set ``deadband = 2.8`` for
+the code value.
 
 Anti-windup: conditional integration (the integral is frozen while the output is saturated
 and the error would drive it further into saturation) and the integral part is kept within
@@ -32,24 +78,33 @@ import numpy as np
 
 from semantic_mpc.choices import RBC_MODES
 from semantic_mpc.control.comfort import is_occupied
-from semantic_mpc.control.setup import ControllerSetup
+from semantic_mpc.control.setup import ComfortSchedule, ControllerSetup
 from semantic_mpc.errors import ValidationError
 
-__all__ = ["RBC_MODES", "RBCConfig", "RuleBasedController"]
+__all__ = ["PIGains", "RBC_MODES", "RBCConfig", "RuleBasedController", "max_band_margin",
+           "occupied_setpoints", "pi_gains"]
 
 
 
 @dataclass(frozen=True, kw_only=True)
 class RBCConfig:
-    """Parameters of the rule-based controllers (degC, W/K, s).
+    """Parameters of the rule-based controllers (degC, K, W/K, s).
 
     heating_setpoint / cooling_setpoint: occupied set-points [degC] (21 / 24, the paper).
+    band_margin: when set [K], the occupied set-points are the setup's occupied comfort band
+        moved inward by this margin (heating = lower + margin, cooling = upper - margin) and
+        heating_setpoint / cooling_setpoint are not used (``rbc-tuned``).
     setback_heating / setback_cooling: unoccupied set-points of ``setback`` mode [degC], inside
         the unoccupied comfort band 17-32 degC with a 0.5 K margin.
+    deadband: least gap [K] between the heating and the cooling set-point in force (1 K).
     kp_heating / kp_cooling: proportional gains [W/K] of delivered heat per K of error;
-        1500 W/K held the occupied band on an EnergyPlus Case 600 probe (500 W/K overheated by
-        30 K h, DESIGN §6).
-    ti_heating / ti_cooling: integral times [s] (1800 s).
+        None (default) = from the zone (module docstring: C_z0 / pi_time_constant, capped by
+        the proportional band).
+    ti_heating / ti_cooling: integral times [s]; None = min(R_w0 C_z0, 2 pi_time_constant).
+    pi_time_constant: the closed-loop time constant tau_c [s] the derived gains aim at; None
+        (default) = max(1800 s, 6 dt).
+    min_proportional_band: least error [K] at which a loop with derived gains is at full power
+        (0.5 K).
     heating_order: actuator kinds that heat, filled in this order.
     optimal_start: morning warm-up / cool-down before occupancy; None (default) = on in
         ``setback`` mode, off in ``paper`` mode (the paper's unoccupied-off rule).
@@ -69,12 +124,16 @@ class RBCConfig:
 
     heating_setpoint: float = 21.0
     cooling_setpoint: float = 24.0
+    band_margin: float | None = None
     setback_heating: float = 17.5
     setback_cooling: float = 31.5
-    kp_heating: float = 1500.0
-    ti_heating: float = 1800.0
-    kp_cooling: float = 1500.0
-    ti_cooling: float = 1800.0
+    deadband: float = 1.0
+    kp_heating: float | None = None
+    ti_heating: float | None = None
+    kp_cooling: float | None = None
+    ti_cooling: float | None = None
+    pi_time_constant: float | None = None
+    min_proportional_band: float = 0.5
     heating_order: tuple[str, ...] = ("radiator", "heating_coil", "reheat_coil")
     optimal_start: bool | None = None
     warmup_rate: float | None = None
@@ -84,10 +143,12 @@ class RBCConfig:
     warmup_max_lead: float = 10800.0
 
     def __post_init__(self) -> None:
-        for name in ("kp_heating", "ti_heating", "kp_cooling", "ti_cooling", "warmup_rate",
-                     "cooldown_rate", "warmup_capacity_share"):
+        optional = ("kp_heating", "ti_heating", "kp_cooling", "ti_cooling", "warmup_rate",
+                    "cooldown_rate", "pi_time_constant")
+        for name in (*optional, "warmup_capacity_share", "pi_time_constant",
+                     "min_proportional_band"):
             v = getattr(self, name)
-            if v is None and name in ("warmup_rate", "cooldown_rate"):
+            if v is None and name in optional:
                 continue
             if not (math.isfinite(v) and v > 0):
                 raise ValidationError(f"RBCConfig.{name}: expected a positive number, got {v!r}")
@@ -96,15 +157,78 @@ class RBCConfig:
             if not (math.isfinite(v) and v >= 0):
                 raise ValidationError(f"RBCConfig.{name}: expected a non-negative number of "
                                       f"seconds, got {v!r}")
+        for name in ("deadband", "band_margin"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise ValidationError(f"RBCConfig.{name}: expected a non-negative number of K, "
+                                      f"got {v!r}")
         if self.warmup_min_lead > self.warmup_max_lead:
             raise ValidationError(f"RBCConfig.warmup_min_lead: {self.warmup_min_lead!r} s must "
                                   f"not exceed warmup_max_lead {self.warmup_max_lead!r} s")
-        if not self.heating_setpoint < self.cooling_setpoint:
+        if self.band_margin is None and not (
+                self.cooling_setpoint - self.heating_setpoint >= self.deadband):
             raise ValidationError(f"RBCConfig.heating_setpoint: {self.heating_setpoint!r} must be "
-                                  f"below cooling_setpoint {self.cooling_setpoint!r}")
-        if not self.setback_heating < self.setback_cooling:
+                                  f"below cooling_setpoint {self.cooling_setpoint!r} by at least "
+                                  f"the deadband {self.deadband!r} K")
+        if not self.setback_cooling - self.setback_heating >= self.deadband:
             raise ValidationError(f"RBCConfig.setback_heating: {self.setback_heating!r} must be "
-                                  f"below setback_cooling {self.setback_cooling!r}")
+                                  f"below setback_cooling {self.setback_cooling!r} by at least "
+                                  f"the deadband {self.deadband!r} K")
+
+
+def occupied_setpoints(config: RBCConfig, comfort: ComfortSchedule) -> tuple[float, float]:
+    """The occupied (heating, cooling) set-points [degC] of ``config`` for a zone with the
+    ``comfort`` schedule: the band moved inward by ``band_margin``, else the fixed ones.
+
+    Raises:
+        ValidationError: when the margin leaves less than the dead-band between them.
+    """
+    m = config.band_margin
+    if m is None:
+        return config.heating_setpoint, config.cooling_setpoint
+    lo, hi = comfort.occupied_lower + m, comfort.occupied_upper - m
+    if not hi - lo >= config.deadband - 1e-9:
+        raise ValidationError(f"RBCConfig.band_margin: {m!r} K moves the occupied band "
+                              f"[{comfort.occupied_lower}, {comfort.occupied_upper}] degC to "
+                              f"[{lo}, {hi}], closer than the deadband {config.deadband!r} K; "
+                              f"expected at most {max_band_margin(config, comfort)!r} K")
+    return lo, hi
+
+
+def max_band_margin(config: RBCConfig, comfort: ComfortSchedule) -> float:
+    """The largest ``band_margin`` [K] that keeps the dead-band in the occupied band."""
+    return max(0.0, (comfort.occupied_upper - comfort.occupied_lower - config.deadband) / 2.0)
+
+
+@dataclass(frozen=True)
+class PIGains:
+    """The gains a loop runs with: kp [W/K], ti [s], capacity [W]; ``derived`` = from the
+    zone (module docstring), else from the config."""
+
+    kp: float
+    ti: float
+    capacity: float
+    derived: bool
+
+    @property
+    def proportional_band(self) -> float:
+        """Error [K] at which the loop's proportional part alone is at full power."""
+        return self.capacity / self.kp
+
+
+def pi_gains(setup: ControllerSetup, config: RBCConfig, *, capacity: float,
+             kp: float | None, ti: float | None) -> PIGains:
+    """The PI gains of a loop delivering up to ``capacity`` [W] into ``setup``'s zone: the
+    given ``kp`` / ``ti``, or the ones derived from θ0 (the module docstring's rule)."""
+    th = setup.theta0
+    tau_c = (config.pi_time_constant if config.pi_time_constant is not None
+             else max(1800.0, 6.0 * setup.dt))
+    derived_kp = th.c_z / tau_c
+    if capacity > 0:
+        derived_kp = min(derived_kp, capacity / config.min_proportional_band)
+    derived_ti = min(th.r_w * th.c_z, 2.0 * tau_c)
+    return PIGains(kp=derived_kp if kp is None else kp, ti=derived_ti if ti is None else ti,
+                   capacity=capacity, derived=kp is None and ti is None)
 
 
 class _PI:
@@ -147,8 +271,18 @@ class RuleBasedController:
                       if k == kind]
         self._cap = np.array([a.efficiency * abs(a.q_max) for a in setup.actuators])  # W
         c = self.config
-        self._heat_pi = _PI(c.kp_heating, c.ti_heating, float(self._cap[self._heat].sum()))
-        self._cool_pi = _PI(c.kp_cooling, c.ti_cooling, float(self._cap[self._cool].sum()))
+        #: occupied (heating, cooling) set-points [degC]
+        self.occupied = occupied_setpoints(c, setup.comfort)
+        cap_h = float(self._cap[self._heat].sum())
+        cap_c = float(self._cap[self._cool].sum())
+        #: the loops' gains (derived from the zone unless the config sets them)
+        self.heating_gains = pi_gains(setup, c, capacity=cap_h, kp=c.kp_heating,
+                                      ti=c.ti_heating)
+        self.cooling_gains = pi_gains(setup, c, capacity=cap_c, kp=c.kp_cooling,
+                                      ti=c.ti_cooling)
+        g_h, g_c = self.heating_gains, self.cooling_gains
+        self._heat_pi = _PI(g_h.kp, g_h.ti, cap_h)
+        self._cool_pi = _PI(g_c.kp, g_c.ti, cap_c)
         self._was_on = False
         self.optimal_start = (mode == "setback") if c.optimal_start is None else c.optimal_start
         self._warmup = False  # latched from the start of a warm-up until occupancy
@@ -184,8 +318,9 @@ class RuleBasedController:
         if not self.optimal_start:
             return 0.0
         c = self.config
-        gap_h = max(c.heating_setpoint - t_zone, 0.0) / max(self.warmup_rate, 1e-9)
-        gap_c = max(t_zone - c.cooling_setpoint, 0.0) / max(self.cooldown_rate, 1e-9)
+        sp_h, sp_c = self.occupied
+        gap_h = max(sp_h - t_zone, 0.0) / max(self.warmup_rate, 1e-9)
+        gap_c = max(t_zone - sp_c, 0.0) / max(self.cooldown_rate, 1e-9)
         return min(c.warmup_min_lead + 3600.0 * max(gap_h, gap_c), c.warmup_max_lead)
 
     def setpoints(self, time: datetime, t_zone: float | None = None) -> tuple[float, float] | None:
@@ -198,7 +333,7 @@ class RuleBasedController:
         c = self.config
         if occ:
             self._warmup = False
-            return c.heating_setpoint, c.cooling_setpoint
+            return self.occupied
         if self.optimal_start and t_zone is not None:
             tz = self.setup.timezone
             horizon = timedelta(seconds=c.warmup_max_lead + self.setup.dt)
@@ -210,7 +345,7 @@ class RuleBasedController:
                 self._warmup = is_occupied(self.setup.comfort,
                                            time + timedelta(seconds=lead), tz)
             if self._warmup:
-                return c.heating_setpoint, c.cooling_setpoint
+                return self.occupied
         if self.mode == "setback":
             return c.setback_heating, c.setback_cooling
         return None
@@ -230,8 +365,19 @@ class RuleBasedController:
             return u
         self._was_on = True
         dt = self.setup.dt
-        heat = self._heat_pi(sp[0] - t_zone, dt) if self._heat else 0.0
-        cool = self._cool_pi(t_zone - sp[1], dt) if self._cool else 0.0
+        e_heat, e_cool = sp[0] - t_zone, t_zone - sp[1]
+        heat = self._heat_pi(e_heat, dt) if self._heat else 0.0
+        cool = self._cool_pi(e_cool, dt) if self._cool else 0.0
+        # the interlock (module docstring): never heat and cool in the same step
+        if heat > 0.0 and cool > 0.0:
+            if e_heat >= e_cool:
+                cool = 0.0
+            else:
+                heat = 0.0
+        if heat > 0.0:
+            self._cool_pi.reset()
+        elif cool > 0.0:
+            self._heat_pi.reset()
         for i in self._heat:  # fill heating capacities in order
             share = min(heat, self._cap[i])
             u[i] = share / self._cap[i]
