@@ -78,4 +78,16 @@ GLOSSARY: dict[str, tuple[str, str]] = {
     "stale": ("-", "no good reading for longer than the staleness limit at this step (bool)"),
     "solver_failed": ("-", "the step's MPC solve did not reach an optimum (bool)"),
     "si_failed": ("-", "the step's identification failed (bool)"),
+    "u_cooling_coil": ("-", "the cooling coil's applied share over a step (NaN: no such "
+                            "actuator)"),
+    "u_heating_coil": ("-", "the heating coil's applied share over a step"),
+    "u_reheat_coil": ("-", "the reheat coil's applied share over a step"),
+    "u_radiator": ("-", "the radiator's applied share over a step"),
+    "tdis_occupied_lower_kh": ("K·h", "occupied discomfort below the lower comfort bound"),
+    "tdis_occupied_upper_kh": ("K·h", "occupied discomfort above the upper comfort bound"),
+    "switches_per_day": ("1/d", "per actuator kind: on/off switches per day, a switch being "
+                                "the share crossing 1 % of full power (either way)"),
+    "switches_per_day_max": ("1/d", "the largest switches_per_day over the actuators"),
+    "simultaneous_steps": ("-", "steps in which a heating and a cooling actuator are both "
+                                "above 1 % of full power"),
 }

@@ -110,9 +110,10 @@ class RBCControllerOptions:
     :class:`~semantic_mpc.control.rbc.RBCConfig` (set-points, dead-band, gains, optimal start)
     and the margin search of ``rbc-tuned`` (:mod:`semantic_mpc.loop.tuning`).
 
-    tune: the experiment searches ``config.band_margin`` [K] (the occupied set-points moved
-        inward from the comfort band) for the smallest margin whose closed loop keeps the
-        occupied discomfort within ``tune_target`` [K h] over the evaluated period.
+    tune: the experiment searches the band margins [K] (``config.band_margin_lower`` /
+        ``_upper``: the occupied set-points moved inward from the comfort band) for the
+        smallest ones whose closed loop keeps the occupied discomfort within ``tune_target``
+        [K h] over the evaluated period (:mod:`semantic_mpc.loop.tuning`).
     tune_target: the occupied discomfort the margin must keep [K h] (0.5).
     tune_resolution: the margin's resolution [K] (0.1).
     tune_max_trials: most closed-loop trials of the search (6).
@@ -196,7 +197,11 @@ def _parse_mpc(data: Mapping[str, Any], where: str) -> MPCControllerOptions:
 
 _RBC_TUNE = {"tune", "tune_target", "tune_resolution", "tune_max_trials"}
 #: RBCConfig numbers that may be 0 (the others must be > 0)
-_RBC_NON_NEGATIVE = ("warmup_min_lead", "warmup_max_lead", "deadband", "band_margin")
+_RBC_NON_NEGATIVE = ("warmup_min_lead", "warmup_max_lead", "deadband", "band_margin",
+                     "band_margin_lower", "band_margin_upper")
+#: a side's band margins and the fixed set-point they replace
+_RBC_SIDES = (("heating_setpoint", ("band_margin", "band_margin_lower")),
+              ("cooling_setpoint", ("band_margin", "band_margin_upper")))
 
 
 def _parse_rbc(data: Mapping[str, Any], where: str) -> RBCControllerOptions:
@@ -240,14 +245,16 @@ def _parse_rbc(data: Mapping[str, Any], where: str) -> RBCControllerOptions:
             cfg[opt] = float(value)
         else:
             cfg[opt] = _number(value, key, strict=opt not in _RBC_NON_NEGATIVE)
-    if cfg.get("band_margin") is not None:
-        fixed = sorted({"heating_setpoint", "cooling_setpoint"} & set(data))
-        if fixed:
-            raise ConfigError(f"{where}.{fixed[0]}: give either band_margin or the occupied "
-                              "set-points, not both")
-    if tune.get("tune") and cfg.get("band_margin") is not None:
-        raise ConfigError(f"{where}.band_margin: the margin of a tuned controller (tune = true) "
-                          "is found by the search; leave it out")
+    for fixed, margins in _RBC_SIDES:
+        given = [m for m in margins if cfg.get(m) is not None]
+        if fixed in cfg and given:
+            raise ConfigError(f"{where}.{fixed}: give either {given[0]} or the occupied "
+                              "set-point, not both")
+    margins_given = [m for m in ("band_margin", "band_margin_lower", "band_margin_upper")
+                     if cfg.get(m) is not None]
+    if tune.get("tune") and margins_given:
+        raise ConfigError(f"{where}.{margins_given[0]}: the margins of a tuned controller "
+                          "(tune = true) are found by the search; leave them out")
     try:
         config = RBCConfig(**cfg)
     except ValidationError as exc:  # RBCConfig's own checks (set-point order, leads)

@@ -94,6 +94,8 @@ class RBCConfig:
     band_margin: when set [K], the occupied set-points are the setup's occupied comfort band
         moved inward by this margin (heating = lower + margin, cooling = upper - margin) and
         heating_setpoint / cooling_setpoint are not used (``rbc-tuned``).
+    band_margin_lower / band_margin_upper: the same for one side (None = band_margin; a side
+        with neither keeps its fixed set-point).
     setback_heating / setback_cooling: unoccupied set-points of ``setback`` mode [degC], inside
         the unoccupied comfort band 17-32 degC with a 0.5 K margin.
     deadband: least gap [K] between the heating and the cooling set-point in force (1 K).
@@ -125,6 +127,8 @@ class RBCConfig:
     heating_setpoint: float = 21.0
     cooling_setpoint: float = 24.0
     band_margin: float | None = None
+    band_margin_lower: float | None = None
+    band_margin_upper: float | None = None
     setback_heating: float = 17.5
     setback_cooling: float = 31.5
     deadband: float = 1.0
@@ -157,7 +161,7 @@ class RBCConfig:
             if not (math.isfinite(v) and v >= 0):
                 raise ValidationError(f"RBCConfig.{name}: expected a non-negative number of "
                                       f"seconds, got {v!r}")
-        for name in ("deadband", "band_margin"):
+        for name in ("deadband", "band_margin", "band_margin_lower", "band_margin_upper"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0):
                 raise ValidationError(f"RBCConfig.{name}: expected a non-negative number of K, "
@@ -165,7 +169,7 @@ class RBCConfig:
         if self.warmup_min_lead > self.warmup_max_lead:
             raise ValidationError(f"RBCConfig.warmup_min_lead: {self.warmup_min_lead!r} s must "
                                   f"not exceed warmup_max_lead {self.warmup_max_lead!r} s")
-        if self.band_margin is None and not (
+        if self.margins == (None, None) and not (
                 self.cooling_setpoint - self.heating_setpoint >= self.deadband):
             raise ValidationError(f"RBCConfig.heating_setpoint: {self.heating_setpoint!r} must be "
                                   f"below cooling_setpoint {self.cooling_setpoint!r} by at least "
@@ -175,28 +179,39 @@ class RBCConfig:
                                   f"below setback_cooling {self.setback_cooling!r} by at least "
                                   f"the deadband {self.deadband!r} K")
 
+    @property
+    def margins(self) -> tuple[float | None, float | None]:
+        """The (lower, upper) band margins [K] in force (None: the side's fixed set-point)."""
+        lo = self.band_margin_lower if self.band_margin_lower is not None else self.band_margin
+        hi = self.band_margin_upper if self.band_margin_upper is not None else self.band_margin
+        return lo, hi
+
 
 def occupied_setpoints(config: RBCConfig, comfort: ComfortSchedule) -> tuple[float, float]:
     """The occupied (heating, cooling) set-points [degC] of ``config`` for a zone with the
-    ``comfort`` schedule: the band moved inward by ``band_margin``, else the fixed ones.
+    ``comfort`` schedule: each side's edge of the occupied band moved inward by its margin
+    (:attr:`RBCConfig.margins`), else the side's fixed set-point.
 
     Raises:
-        ValidationError: when the margin leaves less than the dead-band between them.
+        ValidationError: when the set-points are closer than the dead-band.
     """
-    m = config.band_margin
-    if m is None:
+    m_lo, m_hi = config.margins
+    if m_lo is None and m_hi is None:
         return config.heating_setpoint, config.cooling_setpoint
-    lo, hi = comfort.occupied_lower + m, comfort.occupied_upper - m
+    lo = config.heating_setpoint if m_lo is None else comfort.occupied_lower + m_lo
+    hi = config.cooling_setpoint if m_hi is None else comfort.occupied_upper - m_hi
     if not hi - lo >= config.deadband - 1e-9:
-        raise ValidationError(f"RBCConfig.band_margin: {m!r} K moves the occupied band "
-                              f"[{comfort.occupied_lower}, {comfort.occupied_upper}] degC to "
-                              f"[{lo}, {hi}], closer than the deadband {config.deadband!r} K; "
-                              f"expected at most {max_band_margin(config, comfort)!r} K")
+        raise ValidationError(f"RBCConfig.band_margin: the margins ({m_lo!r}, {m_hi!r}) K give "
+                              f"occupied set-points {lo!r} / {hi!r} degC in the band "
+                              f"[{comfort.occupied_lower}, {comfort.occupied_upper}] degC, closer "
+                              f"than the deadband {config.deadband!r} K; expected at most "
+                              f"{max_band_margin(config, comfort)!r} K a side")
     return lo, hi
 
 
 def max_band_margin(config: RBCConfig, comfort: ComfortSchedule) -> float:
-    """The largest ``band_margin`` [K] that keeps the dead-band in the occupied band."""
+    """The largest margin [K] that, taken on both sides, keeps the dead-band between the
+    occupied set-points."""
     return max(0.0, (comfort.occupied_upper - comfort.occupied_lower - config.deadband) / 2.0)
 
 

@@ -28,6 +28,9 @@ TRACE_FIELDS: tuple[tuple[str, str], ...] = (
     ("rmse", "f8"), ("threshold", "f8"), ("r_w", "f8"), ("c_z", "f8"), ("alpha", "f8"),
     ("solve_ms", "f8"), ("ctrl_ms", "f8"), ("fallback", "b1"), ("sensor_fault", "b1"),
     ("stale", "b1"), ("solver_failed", "b1"), ("si_failed", "b1"),
+    # the applied actuator shares by kind (NaN where the zone has no such actuator)
+    ("u_cooling_coil", "f8"), ("u_heating_coil", "f8"), ("u_reheat_coil", "f8"),
+    ("u_radiator", "f8"),
 )
 
 

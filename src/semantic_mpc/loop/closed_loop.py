@@ -217,6 +217,9 @@ def run_closed_loop(
     rng = np.random.default_rng(seed)
     noise = rng.normal(0.0, sensor_noise, n + 1) if sensor_noise > 0 else np.zeros(n + 1)
     gain = np.array([a.efficiency * a.q_max for a in setup.actuators])
+    by_kind: dict[str, list[int]] = {}  # actuator kind -> indices, for the trace's u_<kind>
+    for i, a in enumerate(setup.actuators):
+        by_kind.setdefault(a.kind, []).append(i)
     p_max = np.abs(np.array([a.q_max for a in setup.actuators]))
     area = setup.floor_area
     band_lo, band_hi = dist.extra["band_lower"], dist.extra["band_upper"]
@@ -338,6 +341,8 @@ def run_closed_loop(
                 row["q_hvac"][k] = float(m.q_hvac)
                 row["q_heat"][k] = float(contrib[contrib > 0].sum())
                 row["q_cool"][k] = float(-contrib[contrib < 0].sum())
+                for kind, idx in by_kind.items():  # the largest share of a kind
+                    row[f"u_{kind}"][k] = float(np.max(u[idx]))
                 row["t_amb"][k] = dist.t_amb[k]
                 row["solar"][k] = dist.solar[k]
                 row["q_int"][k] = q_int

@@ -86,6 +86,10 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     "mpc-fixed": ("mpc", {"si_mode": "never"}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
+    # the set-back RBC with its occupied set-points moved inward from the comfort band by the
+    # smallest margin that keeps occupied discomfort <= 0.5 K h, searched on the evaluated
+    # period by the experiment (semantic_mpc.loop.tuning): the baseline savings are quoted on
+    "rbc-tuned": ("rbc", {"mode": "setback", "tune": True}),
     # the MPC service over HTTP (semantic_mpc.services.remote; needs url = "http://...")
     "remote": ("remote", {}),
 }

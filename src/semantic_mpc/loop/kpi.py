@@ -6,7 +6,8 @@ averages are the zone's own values):
 - thermal discomfort ``tdis_kh`` [K·h]: ∫ |s(t)| dt, s the deviation of the zone temperature
   from the comfort band; evaluated on the plant's *true* zone temperature at the end of every
   step (``t_zone``) against the band at that instant, times dt (rectangle rule). ``tdis_occupied_kh``
-  counts only instants in occupied hours.
+  counts only instants in occupied hours; ``tdis_occupied_lower_kh`` / ``_upper_kh`` split it
+  into the part below the lower and above the upper bound.
 - energy ``energy_kwh`` [kWh]: ∫ Σ_i P_i dt of the *purchased* power P = Σ_j |Q_max,j| u_j (held
   over each step); ``energy_kwh_m2`` divides by the floor area.
 - operating cost ``cost_eur`` [EUR]: ∫ p(t) P(t) dt with the price over each step.
@@ -15,7 +16,12 @@ averages are the zone's own values):
 - computational time ratio ``time_ratio`` [-]: mean over steps of the controller's compute time
   divided by the step dt.
 
-Project additions: maximum violation ``max_violation_k`` [K]; SI runs ``si_count`` and their
+Project additions: maximum violation ``max_violation_k`` [K]; command quality: on/off switches
+per actuator kind and day ``switches_per_day`` (a switch is the applied share ``u_<kind>``
+crossing :data:`SWITCH_THRESHOLD` = 1 % of full power between two steps, either way, so one
+on/off cycle is two switches; ``switches_per_day_max`` the largest over the kinds) and
+``simultaneous_steps``, the steps in which a heating actuator and the cooling coil are both
+above that threshold; SI runs ``si_count`` and their
 share ``si_share`` of the steps at which SI may run (after the first N_s); MPC solve time p50 / p95
 [ms]; one-step and N_c-ahead prediction RMSE [K] of the controller's model against the
 measurement it will see; wall time [s].
@@ -38,6 +44,7 @@ from semantic_mpc.errors import ValidationError
 
 __all__ = [
     "KPIs",
+    "SWITCH_THRESHOLD",
     "TRACE_COLUMNS",
     "compute_kpis",
     "kpi_table",
@@ -57,7 +64,13 @@ TRACE_COLUMNS: tuple[str, ...] = ("t_zone", "t_lower", "t_upper", "occupied", "p
 #: (controller compute time per step).
 OPTIONAL_COLUMNS: tuple[str, ...] = ("t_meas", "pred_1", "pred_nc", "si", "si_eligible",
                                      "solve_ms", "ctrl_ms", "fallback", "sensor_fault", "stale",
-                                     "solver_failed", "si_failed")
+                                     "solver_failed", "si_failed", "u_cooling_coil",
+                                     "u_heating_coil", "u_reheat_coil", "u_radiator")
+
+#: share of full power above which an actuator counts as on (switches, simultaneous steps)
+SWITCH_THRESHOLD = 0.01
+#: actuator kinds that heat (the cooling coil cools)
+_HEATING_KINDS = ("heating_coil", "reheat_coil", "radiator")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,6 +101,11 @@ class KPIs:
     stale_steps: int = 0
     si_failures: int = 0
     sensor_fault_steps: int = 0
+    tdis_occupied_lower_kh: float = 0.0
+    tdis_occupied_upper_kh: float = 0.0
+    switches_per_day: dict[str, float] = field(default_factory=dict)
+    switches_per_day_max: float = math.nan
+    simultaneous_steps: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -147,8 +165,11 @@ def compute_kpis(
     lo = trace["t_lower"].to_numpy(float)
     hi = trace["t_upper"].to_numpy(float)
     occ = trace["occupied"].to_numpy(bool)
-    viol = np.maximum(np.maximum(lo - t, t - hi), 0.0)
-    viol = np.where(np.isfinite(viol), viol, 0.0)
+    below = np.maximum(lo - t, 0.0)
+    below = np.where(np.isfinite(below), below, 0.0)
+    above = np.maximum(t - hi, 0.0)
+    above = np.where(np.isfinite(above), above, 0.0)
+    viol = np.maximum(below, above)
     p_el = trace["p_el"].to_numpy(float)
     price = trace["price"].to_numpy(float)
     e_kwh = p_el * dt / 3.6e6
@@ -181,6 +202,7 @@ def compute_kpis(
         rmse_nc = _rmse(pred_nc[: n - n_c + 1] - t_meas[n_c - 1:])
     else:
         rmse_nc = math.nan
+    switches, simultaneous = _switching(trace, n=n, dt=dt)
     n_elig = int(eligible.sum())
     si_count = int(si.sum())
     ctrl_f = ctrl[np.isfinite(ctrl)]
@@ -194,6 +216,8 @@ def compute_kpis(
         peak_kw_m2=peak_kw / floor_area,
         tdis_kh=float(np.sum(viol) * hours),
         tdis_occupied_kh=float(np.sum(viol[occ]) * hours),
+        tdis_occupied_lower_kh=float(np.sum(below[occ]) * hours),
+        tdis_occupied_upper_kh=float(np.sum(above[occ]) * hours),
         max_violation_k=float(np.max(viol)) if n else 0.0,
         si_count=si_count,
         si_share=(si_count / n_elig) if n_elig else 0.0,
@@ -209,7 +233,35 @@ def compute_kpis(
         stale_steps=int(col("stale", False).astype(bool).sum()),
         si_failures=int(col("si_failed", False).astype(bool).sum()),
         sensor_fault_steps=int(col("sensor_fault", False).astype(bool).sum()),
+        switches_per_day=switches,
+        switches_per_day_max=max(switches.values()) if switches else math.nan,
+        simultaneous_steps=simultaneous,
     )
+
+
+def _switching(trace: pd.DataFrame, *, n: int, dt: float) -> tuple[dict[str, float], int]:
+    """(switches per day by actuator kind, steps with heating and cooling both on) from the
+    trace's ``u_<kind>`` columns (kinds without a finite value are left out)."""
+    from semantic_mpc.control.setup import ACTUATOR_KINDS
+
+    days = n * dt / 86400.0
+    on: dict[str, np.ndarray] = {}
+    for kind in ACTUATOR_KINDS:
+        name = f"u_{kind}"
+        if name not in trace.columns:
+            continue
+        x = trace[name].to_numpy(float)
+        if not np.isfinite(x).any():
+            continue
+        on[kind] = np.where(np.isfinite(x), x, 0.0) > SWITCH_THRESHOLD
+    switches = {kind: (int(np.count_nonzero(b[1:] != b[:-1])) / days if days else 0.0)
+                for kind, b in on.items()}
+    heat = np.zeros(n, dtype=bool)
+    for kind in _HEATING_KINDS:
+        if kind in on:
+            heat |= on[kind]
+    cool = on.get("cooling_coil", np.zeros(n, dtype=bool))
+    return switches, int(np.count_nonzero(heat & cool))
 
 
 #: the cost column's header says the tariff's currency (kpi_table(currency=...))
@@ -229,6 +281,8 @@ _TABLE = (
     ("rmse_1step_k", "RMSE 1-step K", "{:.3f}"),
     ("rmse_nc_k", "RMSE N_c K", "{:.3f}"),
     ("time_ratio", "time ratio", "{:.2e}"),
+    ("switches_per_day_max", "switches/day (max)", "{:.1f}"),
+    ("simultaneous_steps", "heat+cool steps", "{:d}"),
     ("fallback_steps", "fallback steps", "{:d}"),
     ("solver_failures", "solver failures", "{:d}"),
     ("wall_s", "wall s", "{:.1f}"),

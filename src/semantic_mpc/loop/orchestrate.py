@@ -22,6 +22,7 @@ from semantic_mpc.errors import ConfigError, SemanticMPCError
 from semantic_mpc.loop.closed_loop import ProgressCallback, RunResult, run_closed_loop
 from semantic_mpc.loop.experiment import ControllerConfig, Experiment
 from semantic_mpc.loop.kpi import KPIs
+from semantic_mpc.loop.tuning import TuningResult
 
 __all__ = [
     "ExperimentResult",
@@ -31,6 +32,7 @@ __all__ = [
     "run_experiment",
     "setup_key",
     "store_url_for",
+    "tuning_markdown",
 ]
 
 log = logging.getLogger(__name__)
@@ -188,6 +190,7 @@ def run_experiment(
     controllers: list[str] | None = None,
     report: bool = True,
     data_dir: Path | None = None,
+    tuning_cache: Path | None = None,
 ) -> ExperimentResult:
     """Run every controller of ``exp`` (in parallel processes) and write KPIs and the report.
 
@@ -201,6 +204,15 @@ def run_experiment(
         controllers: run only these controllers.
         report: write the PNG figures and the HTML page.
         data_dir: folder for relative forecast sources (default: the experiment's folder).
+        tuning_cache: a folder that caches the margin searches of ``rbc-tuned`` controllers
+            across output folders (:mod:`semantic_mpc.loop.tuning`; the output folder's
+            ``tuning/`` always does).
+
+    A tuned controller (``rbc-tuned``: ``options.tune``) first runs its margin search, a few
+    closed loops one after the other (:func:`~semantic_mpc.loop.tuning.tune_rbc`); its run is
+    then the one at the chosen margin, and the search's record (margin, every trial's margin,
+    cost and occupied discomfort) goes into ``kpis.json`` (``tuning``), the run's KPIs
+    (``extra["tuning"]``), ``kpis.md`` and the report.
     """
     t0 = _time.perf_counter()
     out = Path(out).resolve()
@@ -214,8 +226,20 @@ def run_experiment(
     ts_url = (timeseries or exp.stores.resolve(out).timeseries)
     if data_dir is None and exp.path is not None:
         data_dir = exp.path.parent
+    tuning = _tune(exp, chosen, setups, out=out, data_dir=data_dir, cache_dir=tuning_cache)
+    runs: dict[str, RunResult] = {}
     jobs = []
-    for c in chosen:
+    for i, c in enumerate(chosen):
+        t = tuning.get(c.name)
+        if t is not None:
+            if not t.success:
+                runs[c.name] = RunResult(status="failed", success=False, message=t.message,
+                                         controller=c.name)
+                continue
+            c = chosen[i] = dataclasses.replace(c, options=dataclasses.replace(
+                c.options, config=dataclasses.replace(
+                    c.options.config, band_margin_lower=t.margin_lower,
+                    band_margin_upper=t.margin_upper)))
         jobs.append({
             "setup": _setup_for(c, setups), "controller": c, "plant": exp.plant,
             "timeseries": store_url_for(ts_url, c.name), "start": exp.period.start,
@@ -227,13 +251,16 @@ def run_experiment(
     rank = {"every_step": 0, "event": 1, "periodic": 2, "event-relative": 3, "never": 4}
     jobs.sort(key=lambda j: rank.get(getattr(j["controller"].options, "si_mode", ""), 5))
     n_workers = max(1, min(workers or exp.workers, len(jobs)))
-    runs: dict[str, RunResult] = {}
-    if n_workers == 1 and exp.plant.kind != "energyplus":
+    if jobs and n_workers == 1 and exp.plant.kind != "energyplus":
         for job in jobs:
             job["progress"] = progress
             runs[job["controller"].name] = _worker(job)
-    else:
-        runs = _run_parallel(jobs, n_workers, progress)
+    elif jobs:
+        runs.update(_run_parallel(jobs, n_workers, progress))
+    for name, t in tuning.items():  # the search's record travels with the run's KPIs
+        r = runs.get(name)
+        if r is not None and r.kpis is not None:
+            r.kpis = dataclasses.replace(r.kpis, extra={**r.kpis.extra, "tuning": t.to_dict()})
     ok = all(r.success for r in runs.values())
     complete = all(r.status == "done" for r in runs.values())
     kpis: dict[str, KPIs] = {}
@@ -254,6 +281,8 @@ def run_experiment(
             stale.unlink(missing_ok=True)
         summary["incomplete"] = {n: r.status for n, r in runs.items() if r.status != "done"}
     else:
+        if tuning:
+            table += "\n\n" + tuning_markdown(tuning)
         (out / "kpis.md").write_text(table + "\n", encoding="utf-8")
     if report and kpis and complete:
         from semantic_mpc.loop.report import write_report
@@ -263,9 +292,11 @@ def run_experiment(
         report_path = rep.path
     wall = _time.perf_counter() - t0
     summary["wall_s"] = wall
-    kpi_json.write_text(json.dumps({"summary": summary,
-                                    "kpis": {n: k.to_dict() for n, k in kpis.items()}},
-                                   indent=2), encoding="utf-8")
+    doc: dict[str, Any] = {"summary": summary,
+                           "kpis": {n: k.to_dict() for n, k in kpis.items()}}
+    if tuning:
+        doc["tuning"] = {n: t.to_dict() for n, t in tuning.items()}
+    kpi_json.write_text(json.dumps(doc, indent=2), encoding="utf-8")
     failed = [r.message for r in runs.values() if not r.success]
     return ExperimentResult(
         status="done" if ok and complete else ("failed" if not ok else "partial"),
@@ -273,6 +304,41 @@ def run_experiment(
         message="; ".join(failed) if failed else f"{len(runs)} controllers run",
         runs=runs, summary=summary, out=out, wall_s=wall, report_path=report_path,
         kpi_json=kpi_json, kpi_markdown=table)
+
+
+def _tune(exp: Experiment, chosen: list[ControllerConfig],
+          setups: dict[tuple[str, str | None], ControllerSetup], *, out: Path,
+          data_dir: Path | None, cache_dir: Path | None) -> dict[str, TuningResult]:
+    """The margin search of every tuned controller (``rbc-tuned``), one after the other."""
+    from semantic_mpc.loop.tuning import tune_rbc
+
+    found: dict[str, TuningResult] = {}
+    for c in chosen:
+        if c.family != "rbc" or not getattr(c.options, "tune", False):
+            continue
+        found[c.name] = tune_rbc(
+            controller=c, setup=_setup_for(c, setups), plant=exp.plant, start=exp.period.start,
+            end=exp.period.end, out=out, seed=exp.seed, sensor_noise=exp.sensor_noise,
+            warmup=exp.period.warmup, faults=exp.faults, building=exp.building,
+            data_dir=data_dir, cache_dir=cache_dir)
+    return found
+
+
+def tuning_markdown(tuning: dict[str, TuningResult]) -> str:
+    """The margin searches as Markdown: the chosen margin and every trial, in the order run."""
+    lines = []
+    for name, t in tuning.items():
+        lines.append(f"{name}: {t.message}{' (cached)' if t.cached else ''}; resolution "
+                     f"{t.resolution} K, margins at most {t.max_margin:.2f} K a side")
+        if t.trials:
+            lines += ["", "| margin heating K | margin cooling K | cost | tdis occ. K·h | "
+                          "below K·h | above K·h | max viol. K |",
+                      "|---:|---:|---:|---:|---:|---:|---:|"]
+            lines += [f"| {x.margin_lower:.2f} | {x.margin_upper:.2f} | {x.cost:.3f} | "
+                      f"{x.tdis_occupied_kh:.3f} | {x.tdis_occupied_lower_kh:.3f} | "
+                      f"{x.tdis_occupied_upper_kh:.3f} | {x.max_violation_k:.2f} |"
+                      for x in t.trials]
+    return "\n".join(lines)
 
 
 _JSON_KEYS = ("cost_eur", "energy_kwh", "tdis_kh", "tdis_occupied_kh", "max_violation_k",

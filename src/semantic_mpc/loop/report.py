@@ -137,6 +137,11 @@ KPI_LABELS: dict[str, str] = {
     "fallback_steps": "fallback steps", "solver_failures": "solver failures",
     "stale_steps": "stale-measurement steps", "si_failures": "failed identifications",
     "sensor_fault_steps": "sensor-fault steps", "dt": "step",
+    "tdis_occupied_lower_kh": "occupied discomfort, too cold",
+    "tdis_occupied_upper_kh": "occupied discomfort, too warm",
+    "switches_per_day": "on/off switches per day, by actuator",
+    "switches_per_day_max": "on/off switches per day, most switching actuator",
+    "simultaneous_steps": "steps heating and cooling at once",
 }
 _NO_VALUE = "—"
 
@@ -163,6 +168,8 @@ def _fmt(v: Any) -> str:
         return "yes" if v else "no"
     if isinstance(v, float):
         return f"{v:.4g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k} {_fmt(x)}" for k, x in v.items()) or _NO_VALUE
     return str(v)
 
 
