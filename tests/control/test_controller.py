@@ -220,7 +220,7 @@ def test_options_are_checked_and_named():
         parse_options("mpc", {"bogus": 1}, where="x")
     with pytest.raises(ConfigError, match=r"x\.cooling_setpoint: expected a set-point"):
         parse_options("rbc", {"cooling_setpoint": "warm"}, where="x")
-    with pytest.raises(ConfigError, match=r"x: RBCConfig\.heating_setpoint: 26\.0 must be below"):
+    with pytest.raises(ConfigError, match=r"x\.heating_setpoint: 26\.0 must be below"):
         parse_options("rbc", {"heating_setpoint": 26.0, "cooling_setpoint": 25.0}, where="x")
     rbc = parse_options("rbc", {"mode": "setback", "cooling_setpoint": 26.5}, where="x")
     assert isinstance(rbc, RBCControllerOptions) and rbc.config.cooling_setpoint == 26.5

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from semantic_mpc.control.bench import synthetic_july
 from semantic_mpc.control.comfort import comfort_bounds
-from semantic_mpc.control.rbc import RBCConfig, RuleBasedController
+from semantic_mpc.control.rbc import RBCConfig, RuleBasedController, max_band_margin
 from semantic_mpc.control.rc_model import discretise
 from semantic_mpc.errors import ValidationError
 
@@ -165,3 +167,79 @@ def test_warmup_lead_grows_with_the_gap_and_is_capped(setup):
         RBCConfig(warmup_min_lead=7200.0, warmup_max_lead=3600.0)
     with pytest.raises(ValidationError, match=r"RBCConfig.warmup_max_lead: expected a non-neg"):
         RBCConfig(warmup_max_lead=-1.0)
+
+
+def test_derived_gains_follow_the_zone_and_the_step(setup):
+    rbc = RuleBasedController(setup, mode="setback")
+    th = setup.theta0
+    g_h, g_c = rbc.heating_gains, rbc.cooling_gains
+    # tau_c = max(1800 s, 6 dt) = 1800 s at dt = 300 s: kp = C_z0 / tau_c, ti = min(RC, 2 tau_c)
+    assert g_h.derived and g_c.derived
+    assert g_h.kp == pytest.approx(th.c_z / 1800.0) and g_c.kp == pytest.approx(th.c_z / 1800.0)
+    assert g_h.ti == pytest.approx(min(th.r_w * th.c_z, 3600.0))
+    cap_h = sum(a.efficiency * a.q_max for a in setup.actuators if a.q_max > 0)
+    assert g_h.capacity == pytest.approx(cap_h)
+    assert g_h.proportional_band == pytest.approx(cap_h / g_h.kp)
+    # twice the capacity, twice the gain; a 15-min step slows the loop to tau_c = 6 dt
+    heavy = dataclasses.replace(setup, theta0=dataclasses.replace(th, c_z=2 * th.c_z),
+                                theta_upper=dataclasses.replace(setup.theta_upper,
+                                                                c_z=20 * th.c_z))
+    assert RuleBasedController(heavy).heating_gains.kp == pytest.approx(2 * g_h.kp)
+    slow = dataclasses.replace(setup, dt=900.0)
+    assert RuleBasedController(slow).heating_gains.kp == pytest.approx(th.c_z / 5400.0)
+    # the proportional band never falls below 0.5 K: kp <= Q_max / 0.5 K
+    tiny = RuleBasedController(setup, RBCConfig(pi_time_constant=60.0))
+    assert tiny.heating_gains.kp == pytest.approx(cap_h / 0.5)
+    # gains given in the config win
+    fixed = RuleBasedController(setup, RBCConfig(kp_heating=1500.0, ti_heating=1800.0))
+    assert (fixed.heating_gains.kp, fixed.heating_gains.ti) == (1500.0, 1800.0)
+    assert not fixed.heating_gains.derived and fixed.cooling_gains.derived
+
+
+def test_the_interlock_never_heats_and_cools_in_one_step(setup):
+    # a narrow 21 / 22 degC pair and a wide heating band (500 W/K, 7.8 K): the heating
+    # integral built up just below 21 degC still asks for heat when the zone jumps above
+    # 22 degC, while the cooling loop asks for cooling
+    cfg = RBCConfig(cooling_setpoint=22.0, kp_heating=500.0, ti_heating=3600.0)
+    rbc = RuleBasedController(setup, cfg, mode="setback")
+    heat = [i for i, a in enumerate(setup.actuators) if a.kind != "cooling_coil"]
+    cool = [i for i, a in enumerate(setup.actuators) if a.kind == "cooling_coil"]
+    monday_10 = pd.Timestamp("2018-07-02 08:00", tz="UTC")
+    for _ in range(40):
+        u = rbc.step(time=monday_10, t_zone=20.5)
+    assert u[heat].sum() > 0 and rbc.state()["heat_integral"] > 0
+    u = rbc.step(time=monday_10, t_zone=22.2)
+    # without the interlock: heat = 500 W/K (-1.2 K + 6000 K s / 3600 s) > 0, cool > 0
+    assert u[cool].sum() > 0 and u[heat].sum() == 0  # the zone beyond 22 degC cools ...
+    assert rbc.state()["heat_integral"] == 0.0  # ... and the losing loop is cleared
+    # a random walk of readings through both set-points, occupied and not: never both
+    rng = np.random.default_rng(4)
+    t = 21.5 + np.cumsum(rng.normal(0, 0.4, 3000))
+    t = 17.0 + np.abs((t - 17.0) % 30.0 - 15.0)  # folded into 17-32 degC
+    times = pd.date_range(START, periods=3000, freq="5min")
+    for time_k, t_k in zip(times, t, strict=True):
+        u = rbc.step(time=time_k, t_zone=float(t_k))
+        assert not (u[heat].sum() > 0.01 and u[cool].sum() > 0.01), (time_k, t_k, u)
+
+
+def test_band_margins_place_the_occupied_setpoints(setup):
+    c = setup.comfort
+    rbc = RuleBasedController(setup, RBCConfig(band_margin=0.5), mode="setback")
+    assert rbc.occupied == (c.occupied_lower + 0.5, c.occupied_upper - 0.5)
+    one = RuleBasedController(setup, RBCConfig(band_margin_upper=0.3), mode="setback")
+    assert one.occupied == (21.0, c.occupied_upper - 0.3)  # the heating side keeps 21 degC
+    both = RuleBasedController(setup, RBCConfig(band_margin=1.0, band_margin_lower=0.0))
+    assert both.occupied == (c.occupied_lower, c.occupied_upper - 1.0)
+    monday_10 = pd.Timestamp("2018-07-02 08:00", tz="UTC")
+    assert rbc.setpoints(monday_10) == rbc.occupied
+    assert max_band_margin(RBCConfig(), c) == pytest.approx((6.0 - 1.0) / 2)
+    with pytest.raises(ValidationError, match=r"RBCConfig\.band_margin: the margins \(3\.0, 3\.0"
+                                              r"\) K give .* closer than the deadband 1\.0 K"):
+        RuleBasedController(setup, RBCConfig(band_margin=3.0))
+    with pytest.raises(ValidationError, match=r"RBCConfig\.heating_setpoint: 23\.5 must be below "
+                                              r"cooling_setpoint 24\.0 by at least the deadband"):
+        RBCConfig(heating_setpoint=23.5)
+    with pytest.raises(ValidationError, match=r"RBCConfig\.setback_heating: 31\.0 must be below"):
+        RBCConfig(setback_heating=31.0)
+    with pytest.raises(ValidationError, match=r"RBCConfig\.deadband: expected a non-negative"):
+        RBCConfig(deadband=-1.0)

@@ -116,3 +116,25 @@ def test_errors_name_the_column_and_argument():
         compute_kpis(_trace(), dt=300.0, floor_area=-1)
     with pytest.raises(ValidationError, match="n_c: expected at least 1 step"):
         compute_kpis(_trace(), dt=300.0, floor_area=48.0, n_c=0)
+
+
+def test_switches_per_day_and_simultaneous_steps_by_hand():
+    tr = _trace(n=12)  # 12 steps of 300 s = 1 h = 1/24 day
+    # cooling coil: off, on (0.5), on, off (0.005 is below the 1 % threshold), on -> 3 switches
+    tr["u_cooling_coil"] = [0, 0.5, 0.5, 0.005, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    # radiator: on in steps 4 and 5 (while the coil cools: 2 simultaneous steps) -> 2 switches
+    tr["u_radiator"] = [0, 0, 0, 0, 0.3, 0.2, 0, 0, 0, 0, 0, 0]
+    tr["u_heating_coil"] = np.zeros(12)
+    tr["u_reheat_coil"] = np.full(12, np.nan)  # the zone has none: left out
+    k = compute_kpis(tr, dt=300.0, floor_area=48.0)
+    assert k.switches_per_day == {"cooling_coil": pytest.approx(3 * 24),
+                                  "heating_coil": 0.0, "radiator": pytest.approx(2 * 24)}
+    assert k.switches_per_day_max == pytest.approx(72.0)
+    assert k.simultaneous_steps == 2
+    assert "switches/day (max)" in kpi_table({"x": k}) and "| 72.0 | 2 |" in kpi_table({"x": k})
+    d = json.loads(kpis_to_json({"x": k}))["controllers"]["x"]
+    assert d["switches_per_day"]["cooling_coil"] == pytest.approx(72.0)
+    # a trace without the command columns (an old checkpoint): nothing to count
+    k0 = compute_kpis(_trace(), dt=300.0, floor_area=48.0)
+    assert k0.switches_per_day == {} and k0.simultaneous_steps == 0
+    assert math.isnan(k0.switches_per_day_max)

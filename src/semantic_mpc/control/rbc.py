@@ -47,9 +47,12 @@ rules for model reduction and PID controller tuning", J. Process Control 13 (200
   step without overshoot), 2 is the limit of stability. Measured on that plant (4 July days,
   the set-back RBC): tau_c = 30 min moves the heating-minus-cooling command by 6.3 full-scale
   units per day, tau_c = 20 min by 67 (it rings from full cooling to off every step); the
-  fixed 1500 W/K, Ti 1800 s of the first version (per-step gain about 1.2) by 58. On the
-  EnergyPlus plant of the same zone all three are calm. ``6 dt`` keeps the per-step gain
-  at 1 for longer steps.
+  fixed 1500 W/K, Ti 1800 s of the first version (per-step gain about 1.2) by 58; before the
+  interlock below, that version also flipped between heating and cooling (157 sign changes
+  of the heating-minus-cooling command in those 4 days; 7 with the interlock, the daily
+  morning heating and afternoon cooling). On the EnergyPlus plant of the same zone all three
+  are calm. ``6 dt`` keeps the per-step gain at 1 for longer steps.
+  ``tests/loop/test_rbc_tuned.py`` checks it on 2 days of the RC plant.
 
 Dead-band (``deadband``, 1 K): the heating and cooling set-points in force are at least this far
 apart (checked), and the two loops are interlocked so that no step heats and cools at once:
