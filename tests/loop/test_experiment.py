@@ -140,7 +140,8 @@ def test_examples_equal_the_embedded_presets():
 def test_demo_experiment_uses_only_shipped_data():
     exp = demo_experiment()
     assert [c.name for c in exp.controllers] == ["mpc", "mpc-every-step", "rbc-paper",
-                                                "rbc-setback"]
+                                                "rbc-setback", "rbc-tuned"]
+    assert exp.controller("rbc-tuned").options.tune
     assert exp.plant.options["weather"] is not None
     assert exp.plant.options["weather"].name == "USA_CO_Denver-Aurora-Buckley.AFB.724695_TMY3.epw"
     assert "shared" not in str(exp.plant.options["weather"])
@@ -150,7 +151,8 @@ def test_demo_experiment_uses_only_shipped_data():
 def test_reproduce_experiment(shared: Path):
     exp = reproduce_experiment(shared)
     assert [c.name for c in exp.controllers] == ["mpc-paper", "mpc", "mpc-every-step",
-                                                "mpc-fixed", "rbc-paper", "rbc-setback"]
+                                                "mpc-fixed", "rbc-paper", "rbc-setback",
+                                                "rbc-tuned"]
     assert exp.plant.options["weather"] == shared / "data/weather/DEU_Stuttgart.107380_IWEC.epw"
     assert exp.forecasts["price"].endswith("de_dayahead_2018_hourly.csv")
     with pytest.raises(ConfigError, match="--shared: .* has no data/ folder"):

@@ -137,6 +137,11 @@ def prepare_pairs(fleet: Fleet, out: Path) -> tuple[dict[str, dict[str, Any]],
             errors[p.id] = f"{p.name}: {fleet.building(p.building).name}: {exc}"
             continue
         c = p.config
+        if getattr(c.options, "tune", False):  # rbc-tuned's search is an experiment's step
+            errors[p.id] = (f"{p.name}: a tuned RBC (tune = true) searches its margins in "
+                            "`semantic-mpc run`, not in a fleet; give band_margin_lower / "
+                            "band_margin_upper (a run's kpis.json, \"tuning\") instead")
+            continue
         jobs[p.id] = {
             "pair_name": p.name,
             "setup": c.options.apply(s) if c.family == "mpc" else s,

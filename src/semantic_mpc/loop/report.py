@@ -321,6 +321,28 @@ def _interactive(out: Path, traces: dict[str, pd.DataFrame], *, max_points: int 
     return "\n".join(parts)
 
 
+def _tuning_html(kpis: dict[str, dict[str, Any]]) -> str:
+    """The margin search of each tuned RBC (``extra["tuning"]``): its result and every trial."""
+    parts = []
+    for name, k in kpis.items():
+        t = (k.get("extra") or {}).get("tuning")
+        if not t:
+            continue
+        head = ("<tr><th>margin heating [K]</th><th>margin cooling [K]</th><th>cost</th>"
+                "<th>occupied discomfort [K·h]</th><th>below [K·h]</th><th>above [K·h]</th>"
+                "</tr>")
+        rows = "".join(
+            f"<tr><td>{_fmt(x['margin_lower'])}</td><td>{_fmt(x['margin_upper'])}</td>"
+            f"<td>{_fmt(x['cost'])}</td><td>{_fmt(x['tdis_occupied_kh'])}</td>"
+            f"<td>{_fmt(x['tdis_occupied_lower_kh'])}</td>"
+            f"<td>{_fmt(x['tdis_occupied_upper_kh'])}</td></tr>" for x in t.get("trials", []))
+        parts.append(f"<h3>{html.escape(name)}: the margin search</h3>"
+                     f"<p>{html.escape(str(t.get('message', '')))}"
+                     f"{' (from the cache)' if t.get('cached') else ''}</p>"
+                     f"<table>{head}{rows}</table>")
+    return "\n".join(parts)
+
+
 def write_report(out: str | Path, *, runs: dict[str, Any], summary: dict[str, Any],
                  title: str = "semantic-mpc", n_s: int | None = None,
                  currency: str = "EUR") -> Report:
@@ -351,8 +373,9 @@ def write_report(out: str | Path, *, runs: dict[str, Any], summary: dict[str, An
         figures["trigger"] = out / "trigger.png"
         _fig_trigger(mpcs, thresholds, figures["trigger"], n_s)
     if traces:
-        chosen = {n: t for n, t in traces.items()
-                  if n in ("mpc", "mpc-paper", "rbc-paper", "rbc-setback")} or traces
+        chosen = ({n: t for n, t in traces.items()
+                   if n in ("mpc", "mpc-paper", "rbc-paper", "rbc-setback", "rbc-tuned")}
+                  or traces)
         label = period_label(next(iter(chosen.values())).index)
         figures["period"] = out / f"{label}.png"
         _fig_period(chosen, figures["period"])
@@ -361,7 +384,7 @@ def write_report(out: str | Path, *, runs: dict[str, Any], summary: dict[str, An
     body = [f"<h1>{html.escape(title)}</h1>",
             f"<p class='lead'>{html.escape(lead)}</p>" if lead else "",
             "<h2>Comparison</h2>", _summary_items(summary),
-            "<h2>KPIs</h2>", _html_table(kpis, currency=currency)]
+            "<h2>KPIs</h2>", _html_table(kpis, currency=currency), _tuning_html(kpis)]
     for key, caption in (("trigger", "Event trigger: RMSE with threshold ρ, SI runs and θ̂"),
                          ("period", "Price, zone temperature with bounds, heating and cooling "
                                     "power")):
