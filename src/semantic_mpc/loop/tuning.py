@@ -104,9 +104,14 @@ class TuningResult:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TuningResult:
-        trials = [TrialResult(**{k: (math.nan if v is None else v) for k, v in t.items()})
-                  for t in d.get("trials", [])]
-        return cls(**{**d, "trials": trials})
+        """The inverse of :meth:`to_dict` (None back to NaN)."""
+        trials = []
+        for t in d.get("trials", []):
+            kw: dict[str, Any] = {k: (math.nan if v is None else v) for k, v in t.items()}
+            trials.append(TrialResult(**kw))
+        rest = {k: (math.nan if v is None and k.startswith("margin") else v)
+                for k, v in d.items()}
+        return cls(**{**rest, "trials": trials})
 
 
 def _clean(x: Any) -> Any:
