@@ -20,6 +20,7 @@ __all__ = [
     "SI_MODES",
     "SI_OBJECTIVES",
     "SOLAR_INPUTS",
+    "ZONE_MODELS",
     "check_choice",
 ]
 
@@ -31,13 +32,16 @@ CAPACITY_MODES: tuple[str, ...] = ("total", "effective")
 #: the default everywhere (CLI, setup, services, experiments): the paper's total capacity was
 #: 3-6 times the identified one (DESIGN §5)
 DEFAULT_CAPACITY_MODE = "effective"
+#: the zone model of the MPC and the SI: the paper's 1R1C, or the two-state grey-box (zone air
+#: and thermal mass, :mod:`semantic_mpc.control.rc2`) with a Kalman filter for the mass
+ZONE_MODELS: tuple[str, ...] = ("1r1c", "2state")
 #: when the system identification runs (DESIGN §6)
 SI_MODES: tuple[str, ...] = ("event", "event-relative", "every_step", "periodic", "never")
 #: what the identification fits: one-step or multi-step (simulation over N_c) errors
 SI_OBJECTIVES: tuple[str, ...] = ("one-step", "multi-step")
 #: the MPC's tightening of the comfort band: none (the paper), a fixed margin per side [K], or a
-#: quantile of the recent one-step prediction errors
-BACKOFF_MODES: tuple[str, ...] = ("none", "fixed", "quantile")
+#: quantile of the recent one-step prediction errors, or per horizon step of the k-step errors
+BACKOFF_MODES: tuple[str, ...] = ("none", "fixed", "quantile", "horizon")
 #: rule-based baselines: unoccupied-off (the paper) or set-back with optimal start
 RBC_MODES: tuple[str, ...] = ("paper", "setback")
 #: forecasts the MPC sees: the actual values or seeded noisy forecasts
