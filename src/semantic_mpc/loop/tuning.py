@@ -109,9 +109,10 @@ class TuningResult:
         for t in d.get("trials", []):
             kw: dict[str, Any] = {k: (math.nan if v is None else v) for k, v in t.items()}
             trials.append(TrialResult(**kw))
-        rest = {k: (math.nan if v is None and k.startswith("margin") else v)
-                for k, v in d.items()}
-        return cls(**{**rest, "trials": trials})
+        rest: dict[str, Any] = {k: (math.nan if v is None and k.startswith("margin") else v)
+                                for k, v in d.items()}
+        rest["trials"] = trials
+        return cls(**rest)
 
 
 def _clean(x: Any) -> Any:
