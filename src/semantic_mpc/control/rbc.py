@@ -44,15 +44,18 @@ rules for model reduction and PID controller tuning", J. Process Control 13 (200
   raised the zone air 3.4 K where C_z0 (2.08 MJ/K) predicts 0.56 K, i.e. the capacity seen
   within a step is about 6 times smaller. A loop's per-step gain on that fast node is
   ``kp dt / C_fast`` = 6 dt / tau_c: 1 at the default (an error is corrected in about one
-  step without overshoot), 2 is the limit of stability. Measured on that plant (4 July days,
-  the set-back RBC): tau_c = 30 min moves the heating-minus-cooling command by 6.3 full-scale
-  units per day, tau_c = 20 min by 67 (it rings from full cooling to off every step); the
-  fixed 1500 W/K, Ti 1800 s of the first version (per-step gain about 1.2) by 58; before the
-  interlock below, that version also flipped between heating and cooling (157 sign changes
-  of the heating-minus-cooling command in those 4 days; 7 with the interlock, the daily
-  morning heating and afternoon cooling). On the EnergyPlus plant of the same zone all three
-  are calm. ``6 dt`` keeps the per-step gain at 1 for longer steps.
-  ``tests/loop/test_rbc_tuned.py`` checks it on 2 days of the RC plant.
+  step without overshoot), 2 is the limit of stability. Measured on that plant
+  (``examples/rbc-rc-week.toml``: 2-9 July 2018, the set-back RBC): with the default the most
+  switching actuator switches 2.9 times a day; with tau_c = 20 min 52.6 (the cooling coil rings
+  between full power and off at night) and with the first version's fixed 1500 W/K,
+  Ti 1800 s (a per-step gain of about 1.2) 40.3, with 6.2 K h of (unoccupied) discomfort
+  against 1.6. Before the interlock below, that first version also flipped between heating
+  and cooling: 289 sign changes of the heating-minus-cooling command in the week (code of
+  commit 9dd26c9), 13 now (about two a day: morning heating, afternoon cooling), at 5.08 EUR
+  and 5.5 K h occupied discomfort against 3.03 EUR and 0.001 K h. On the EnergyPlus plant of
+  the same zone the gains from 1500 W/K down to tau_c = 45 min were all calm. ``6 dt`` keeps
+  the per-step gain at 1 for longer steps. ``tests/loop/test_rbc_tuned.py`` checks it on 2
+  days of the RC plant.
 
 Dead-band (``deadband``, 1 K): the heating and cooling set-points in force are at least this far
 apart (checked), and the two loops are interlocked so that no step heats and cools at once:
