@@ -173,10 +173,10 @@ def test_derived_gains_follow_the_zone_and_the_step(setup):
     rbc = RuleBasedController(setup, mode="setback")
     th = setup.theta0
     g_h, g_c = rbc.heating_gains, rbc.cooling_gains
-    # tau_c = max(1800 s, 6 dt) = 1800 s at dt = 300 s: kp = C_z0 / tau_c, ti = min(RC, 2 tau_c)
+    # tau_c = max(1800 s, 6 dt) = 1800 s at dt = 300 s: kp = C_z0 / tau_c, ti = min(RC, tau_c)
     assert g_h.derived and g_c.derived
     assert g_h.kp == pytest.approx(th.c_z / 1800.0) and g_c.kp == pytest.approx(th.c_z / 1800.0)
-    assert g_h.ti == pytest.approx(min(th.r_w * th.c_z, 3600.0))
+    assert g_h.ti == pytest.approx(min(th.r_w * th.c_z, 1800.0))
     cap_h = sum(a.efficiency * a.q_max for a in setup.actuators if a.q_max > 0)
     assert g_h.capacity == pytest.approx(cap_h)
     assert g_h.proportional_band == pytest.approx(cap_h / g_h.kp)

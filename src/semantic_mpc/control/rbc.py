@@ -28,11 +28,15 @@ rules for model reduction and PID controller tuning", J. Process Control 13 (200
   ``max(30 min, 6 dt)``). For a zone that is lag-dominant (R_w0 C_z0 >> tau_c: 5.4 h against
   30 min for Case 600) this is SIMC's ``kc = tau / (k tau_c)`` with the zone seen as an
   integrator of slope 1/C_z0.
-- ``ti = min(R_w0 C_z0, 2 tau_c)`` [s]: SIMC's ``min(tau, 4 tau_c)`` with the factor 2
+- ``ti = min(R_w0 C_z0, tau_c)`` [s]: SIMC's ``min(tau, 4 tau_c)`` with the factor 1
   instead of 4. On the integrating approximation the closed loop then has
-  ``s^2 + s/tau_c + 1/(2 tau_c^2)`` as characteristic polynomial: damping 1/sqrt(2) (4 gives
-  1, critically damped, but rejects a solar load half as fast, and an RBC has no forecast of
-  it).
+  ``s^2 + s/tau_c + 1/tau_c^2`` as characteristic polynomial: damping 0.5 (about 16 %
+  overshoot of a set-point step; 4 gives 1, critically damped) for a much faster rejection of
+  the solar load, which an RBC has no forecast of. Measured on the EnergyPlus Case 600 plant
+  (``examples/rbc-rc-week.toml`` with ``[plant] kind = "energyplus"``, ``internal_gains =
+  "actuated"`` and ``band_margin_upper = 0.5``: cooling to 26.5 degC): occupied discomfort 0.07 K h with
+  ti = tau_c against 2.30 K h with 2 tau_c; on the RC plant the command did not ring more
+  (it moved 5.6 against 4.9 full-scale units a day).
 - the actuators' power enters through the proportional band ``Q_max / kp`` (the error at
   which a loop's proportional part alone is at full power; Case 600 with the default
   ``tau_c``: 3.4 K heating, 4.2 K cooling) and the anti-windup limit; ``kp`` is capped at
@@ -46,14 +50,14 @@ rules for model reduction and PID controller tuning", J. Process Control 13 (200
   ``kp dt / C_fast`` = 6 dt / tau_c: 1 at the default (an error is corrected in about one
   step without overshoot), 2 is the limit of stability. Measured on that plant
   (``examples/rbc-rc-week.toml``: 2-9 July 2018, the set-back RBC): with the default the most
-  switching actuator switches 2.9 times a day; with tau_c = 20 min 52.6 (the cooling coil rings
+  switching actuator switches 4.3 times a day; with tau_c = 20 min 52.9 (the cooling coil rings
   between full power and off at night) and with the first version's fixed 1500 W/K,
-  Ti 1800 s (a per-step gain of about 1.2) 40.3, with 6.2 K h of (unoccupied) discomfort
-  against 1.6. Before the interlock below, that first version also flipped between heating
+  Ti 1800 s (a per-step gain of about 1.2) 40.6, with 6.2 K h of (unoccupied) discomfort
+  against 0.4. Before the interlock below, that first version also flipped between heating
   and cooling: 289 sign changes of the heating-minus-cooling command in the week (code of
   commit 9dd26c9), 13 now (about two a day: morning heating, afternoon cooling), at 5.08 EUR
-  and 5.5 K h occupied discomfort against 3.03 EUR and 0.001 K h. On the EnergyPlus plant of
-  the same zone the gains from 1500 W/K down to tau_c = 45 min were all calm. ``6 dt`` keeps
+  and 5.5 K h occupied discomfort against 3.06 EUR and 0.00 K h. On the EnergyPlus plant of
+  the same zone (4 July days) the gains from 1500 W/K down to tau_c = 45 min were all calm. ``6 dt`` keeps
   the per-step gain at 1 for longer steps. ``tests/loop/test_rbc_tuned.py`` checks it on 2
   days of the RC plant.
 
@@ -108,7 +112,7 @@ class RBCConfig:
     kp_heating / kp_cooling: proportional gains [W/K] of delivered heat per K of error;
         None (default) = from the zone (module docstring: C_z0 / pi_time_constant, capped by
         the proportional band).
-    ti_heating / ti_cooling: integral times [s]; None = min(R_w0 C_z0, 2 pi_time_constant).
+    ti_heating / ti_cooling: integral times [s]; None = min(R_w0 C_z0, pi_time_constant).
     pi_time_constant: the closed-loop time constant tau_c [s] the derived gains aim at; None
         (default) = max(1800 s, 6 dt).
     min_proportional_band: least error [K] at which a loop with derived gains is at full power
@@ -247,7 +251,7 @@ def pi_gains(setup: ControllerSetup, config: RBCConfig, *, capacity: float,
     derived_kp = th.c_z / tau_c
     if capacity > 0:
         derived_kp = min(derived_kp, capacity / config.min_proportional_band)
-    derived_ti = min(th.r_w * th.c_z, 2.0 * tau_c)
+    derived_ti = min(th.r_w * th.c_z, tau_c)
     return PIGains(kp=derived_kp if kp is None else kp, ti=derived_ti if ti is None else ti,
                    capacity=capacity, derived=kp is None and ti is None)
 

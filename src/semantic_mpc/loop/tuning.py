@@ -3,10 +3,11 @@ as comfort allows, found by a search over the evaluated period itself (DESIGN §
 
 The search is over two margins [K]: the occupied heating set-point is the band's lower edge +
 ``m_lower``, the cooling set-point its upper edge - ``m_upper`` (``RBCConfig.band_margin_lower``
-/ ``_upper``). Why two: one margin for both sides was measured to give most of the saving
-back (RC plant of Case 600, Stuttgart, 2-9 July 2018, ``examples/rbc-rc-week.toml``: the
-common margin the search found, 1.0 K, costs 3.01 EUR against 3.03 EUR for ``rbc-setback`` at
-21 / 24 degC, because the heating set-point rose to 22 degC for the cool mornings), and the two sides' discomforts are
+/ ``_upper``). Why two: one margin for both sides was measured to give almost half of the
+saving back (RC plant of Case 600, Stuttgart, 2-9 July 2018, ``examples/rbc-rc-week.toml``:
+the smallest common margin within the target, 0.6 K, costs 2.87 EUR, the per-side pair
+0.0 / 0.6 K 2.71 EUR, ``rbc-setback`` at 21 / 24 degC 3.06 EUR: the common margin raises the
+heating set-point for the cool mornings too), and the two sides' discomforts are
 measured apart (``tdis_occupied_lower_kh`` below the band, ``_upper_kh`` above), so one trial
 serves both sides' searches: each side's margin is bisected at the same time, on its own
 share of the target (half each: the occupied discomfort below plus above stays within it).
