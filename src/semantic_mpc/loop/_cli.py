@@ -50,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="fix another option of every variant (repeatable)")
     p.add_argument("--with-baselines", action="store_true",
-                   help="also run rbc-setback and rbc-paper")
+                   help="also run rbc-setback, rbc-tuned and rbc-paper")
     p.add_argument("--timeseries", help="time-series store URL")
     p.add_argument("--workers", type=int, help="parallel processes")
     p.add_argument("--json", action="store_true", help="print the KPI summary as JSON")
@@ -92,6 +92,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                                                           args.param: v}
     if args.with_baselines:
         controllers["rbc-setback"] = {}
+        controllers["rbc-tuned"] = {}
         controllers["rbc-paper"] = {}
     data["controllers"] = controllers
     data["name"] = f"sweep of {args.param} over {values} ({args.base}, {fixed or 'defaults'})"
