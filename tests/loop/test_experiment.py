@@ -8,10 +8,11 @@ from pathlib import Path
 import pytest
 
 from semantic_mpc.errors import ConfigError
-from semantic_mpc.loop.experiment import PRESETS, load_experiment, parse_experiment
+from semantic_mpc.loop.experiment import OURS, PRESETS, load_experiment, parse_experiment
 from semantic_mpc.loop.presets import (
     DEMO_TOML,
     EXAMPLES_DIR,
+    REPRODUCE_RC_TOML,
     REPRODUCE_TOML,
     demo_experiment,
     reproduce_experiment,
@@ -51,17 +52,21 @@ def test_minimal_file_parses_with_defaults(folder: Path):
     assert exp.building.graph == (folder / "g.ttl").resolve()
     (c,) = exp.controllers
     assert c.name == "mpc" and c.family == "mpc"
-    # None: the graph's settings (solar input, back-off) reach the controller
-    assert c.options.solar_input is None and c.options.back_off is None
+    # None: the graph's settings (solar input) reach the controller; the preset states the
+    # two-state model and the back-off chosen for it
+    assert c.options.solar_input is None and c.options.back_off == OURS["back_off"]
+    assert c.options.model == "2state" and c.options.offset_free
     assert c.options.capacity_mode == "effective" and c.options.si_mode == "event-relative"
+    legacy = PRESETS["mpc-1r1c"][1]
+    assert legacy == {"model": "1r1c", "move_penalty": 0.0}  # the graph's back-off, SI after N_s
     assert exp.stores.resolve(Path("/o")).timeseries == "duckdb:/o/ts"
 
 
 def test_presets_paper_settings():
     fam, opts = PRESETS["mpc-paper"]
     assert fam == "mpc"
-    assert opts == {"solar_input": "ghi", "capacity_mode": "total", "si_mode": "event",
-                    "threshold": 0.1, "back_off": 0.0}
+    assert opts == {"model": "1r1c", "solar_input": "ghi", "capacity_mode": "total",
+                    "si_mode": "event", "threshold": 0.1, "back_off": 0.0, "move_penalty": 0.0}
     assert PRESETS["mpc-fixed"][1]["si_mode"] == "never"
     assert PRESETS["mpc-every-step"][1]["si_mode"] == "every_step"
 
@@ -132,7 +137,8 @@ def test_period_and_building_checks(folder: Path):
 def test_examples_equal_the_embedded_presets():
     # the repository's examples/ links to the shipped package data: one copy of each file
     root = Path(__file__).resolve().parents[2]
-    for name, text in (("demo.toml", DEMO_TOML), ("reproduce.toml", REPRODUCE_TOML)):
+    for name, text in (("demo.toml", DEMO_TOML), ("reproduce.toml", REPRODUCE_TOML),
+                       ("reproduce-rc.toml", REPRODUCE_RC_TOML)):
         assert (root / "examples" / name).resolve() == (EXAMPLES_DIR / name).resolve()
         assert (EXAMPLES_DIR / name).read_text(encoding="utf-8") == text
 
@@ -157,6 +163,21 @@ def test_reproduce_experiment(shared: Path):
     assert exp.forecasts["price"].endswith("de_dayahead_2018_hourly.csv")
     with pytest.raises(ConfigError, match="--shared: .* has no data/ folder"):
         reproduce_experiment(shared / "data")
+
+
+def test_reproduce_experiment_on_the_rc_plant(shared: Path):
+    ep = reproduce_experiment(shared)
+    rc = reproduce_experiment(shared, plant="rc")
+    assert rc.plant.kind == "rc" and ep.plant.kind == "energyplus"
+    assert [c.name for c in rc.controllers] == ["mpc-oracle", "mpc", "rbc-setback", "rbc-tuned",
+                                                "rbc-paper"]
+    assert rc.controller("mpc-oracle").family == "oracle"
+    # the same month, weather, prices and gains as the EnergyPlus reproduction
+    assert rc.period == ep.period and rc.forecasts == ep.forecasts
+    assert rc.plant.options["weather"] == ep.plant.options["weather"]
+    assert rc.plant.options["internal_gains"] == ep.plant.options["internal_gains"]
+    with pytest.raises(ConfigError, match=r"--plant: expected one of \['energyplus', 'rc'\]"):
+        reproduce_experiment(shared, plant="fmu")
 
 
 def test_back_off_quantile_spec(folder: Path):
