@@ -43,7 +43,7 @@ def test_report_of_two_runs(loop_setup, tmp_path: Path) -> None:
     start = pd.Timestamp("2018-07-02T00:00:00Z")
     runs = {}
     for name in ("mpc", "rbc-setback"):
-        family, preset = PRESETS[name]
+        family, preset = PRESETS["mpc-1r1c" if name == "mpc" else name]  # the 1R1C setup
         c = ControllerConfig(name=name, kind=name, family=family,
                              options=parse_options(family, preset, where=name))
         runs[name] = run_closed_loop(
