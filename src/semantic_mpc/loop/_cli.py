@@ -1,4 +1,5 @@
-"""``semantic-mpc run``, ``demo`` and ``reproduce``: thin shells over ``loop.orchestrate``."""
+"""``semantic-mpc run``, ``demo``, ``reproduce``, ``sweep`` and ``evaluate``: thin shells over
+``loop.orchestrate`` and ``loop.evaluate``."""
 
 from __future__ import annotations
 
@@ -43,6 +44,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the KPI summary as JSON")
     p.set_defaults(func=_cmd_reproduce)
 
+    p = sub.add_parser("evaluate", help="the controllers on cases not used for tuning (Denver "
+                                        "July TOU and Stuttgart January, Cases 600 and 900, "
+                                        "noisy sensor) against the reproduce month")
+    p.add_argument("--shared", required=True, type=Path, help="the shared data folder")
+    p.add_argument("--out", type=Path, help="output folder (default: out/evaluate, "
+                                            "out/evaluate-rc with --plant rc)")
+    p.add_argument("--plant", choices=("energyplus", "rc"), default="energyplus",
+                   help="the cases' EnergyPlus plant (default) or the reference RC plant, "
+                        "which also runs mpc-oracle and reports each controller's share of "
+                        "its saving (the case's headroom)")
+    p.add_argument("--cases", help="comma-separated subset of the cases (default: all)")
+    p.add_argument("--controllers", help="comma-separated subset of the controllers (the "
+                                         "baseline is always run)")
+    p.add_argument("--days", type=float, help="shorten every case to N days from its start")
+    p.add_argument("--workers", type=int, help="parallel processes per case")
+    p.add_argument("--report", action="store_true", help="also write each case's HTML report")
+    p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("sweep", help="the paper's case with one controller option varied "
                                      "(e.g. back_off 0,0.5,1)")
@@ -213,3 +232,31 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     return _execute(reproduce_experiment(args.shared, plant=args.plant), args,
                     config=EXAMPLES_DIR / REPRODUCE_PLANTS[args.plant], shared=args.shared)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from semantic_mpc.loop.evaluate import evaluate
+
+    def split(text: str | None) -> list[str] | None:
+        return [x.strip() for x in text.split(",") if x.strip()] if text else None
+
+    progress, finish = _progress(enabled=not args.json)
+    try:
+        out = args.out or Path("out/evaluate" + ("-rc" if args.plant == "rc" else ""))
+        ev = evaluate(args.shared, out, cases=split(args.cases), days=args.days,
+                      controllers=split(args.controllers), workers=args.workers,
+                      report=args.report, plant=args.plant, progress=progress)
+    finally:
+        finish()
+    if args.json:
+        print(json.dumps(ev.to_dict()))
+    else:
+        print(ev.markdown())
+        print()
+        print(f"evaluation: {ev.json_path} ({ev.wall_s:.0f} s)")
+    if not ev.success:
+        import sys
+
+        print(f"semantic-mpc: error: {ev.message}", file=sys.stderr)
+        return 1
+    return 0
