@@ -76,12 +76,12 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: The baseline every ratio and check is taken against. ``rbc-tuned`` (issue 12, part 1) once it
-#: is a preset; until then the setback RBC as shipped.
-BASELINE = "rbc-setback"
-#: The controllers evaluated (those that are presets; the baseline is always run).
-CONTROLLERS: tuple[str, ...] = ("mpc", "mpc-every-step", "mpc-paper", "rbc-setback",
-                                "rbc-tuned")
+#: The baseline every ratio and check is taken against: the setback RBC tuned on the
+#: evaluated period itself (issue 12, part 1).
+BASELINE = "rbc-tuned"
+#: The controllers evaluated (those that are presets; the baseline is always run). The
+#: every-step identification is compared on the reproduce month (``reproduce``), not here.
+CONTROLLERS: tuple[str, ...] = ("mpc", "mpc-1r1c", "mpc-paper", "rbc-setback", "rbc-tuned")
 #: The controller whose checks are the case's acceptance verdict.
 ACCEPTED = "mpc"
 #: ``--plant``: the cases' EnergyPlus plant, or the reference RC plant of the same case, where
