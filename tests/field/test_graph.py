@@ -18,7 +18,7 @@ from semantic_mpc.field.bacnet_device import device_layout
 from semantic_mpc.field.graph import BACNET, bacnet_references
 from semantic_mpc.graph.namespaces import BRICK, REF
 from semantic_mpc.graph.validate import validate_graph
-from semantic_mpc.integration.bacnet import bacnet_points
+from semantic_mpc.integration.bacnet import bacnet_device_points, bacnet_point_ids, bacnet_points
 from semantic_mpc.loop.presets import EXAMPLES_DIR
 from tests.field.conftest import START, rc_plant, thread_device
 
@@ -101,6 +101,15 @@ def test_integration_resolves_the_objects(paper_setup, tmp_path: Path):
     assert bacnet_points(path, paper_setup) == {
         "t_zone": "analog-input,3", "u:0": "analog-output,8", "u:1": "analog-output,9",
         "u:2": "analog-output,10", "u:3": "analog-output,11"}
+    # every object's point has a timeseries ID: the zone's points theirs, the device's own
+    # measurements "bacnet-<instance>.<name>" (where the loop stores what it reads)
+    ids = bacnet_point_ids(path)[599]
+    assert ids["analog-input,3"] == "LR101.TR21" and ids["analog-output,8"] == "LR101.CC01"
+    assert [ids[f"analog-input,{i}"] for i in range(4, 8)] == [
+        "bacnet-599.q_hvac", "bacnet-599.t_amb", "bacnet-599.ghi", "bacnet-599.q_int"]
+    assert {r["address"] for r in bacnet_device_points(path)} == {None}
+    g3 = bacnet_references(g, device_layout(paper_setup).to_dict())  # again: no duplicates
+    assert len(bacnet_device_points(g3)) == len(bacnet_device_points(path))
     _drop_bacnet(g, EX.LR101_HC01)
     with pytest.raises(GraphError, match=r"point 'LR101.HC01' \(u:1\) has no BACnet reference"):
         bacnet_points(g, paper_setup)

@@ -198,17 +198,24 @@ def test_device_killed_and_restarted_the_loop_resumes(shared_data, tmp_path):
     run = res.runs["rbc-setback"]  # type: ignore[attr-defined]
     assert run.steps == 288
     assert len(journal.read_text().splitlines()) == 288  # every step once on the device
-    # no step lost in the store: the zone temperature of every step was written
+    # no step lost in the store: the commands of every step, and every value read (a read
+    # that timed out while the device was down is not a value: that step has none)
     from semantic_mpc.timeseries import open_timeseries_store
 
+    stale = run.kpis.stale_steps  # steps whose input was the last good value
+    assert stale <= 2
     db = tmp_path / "field" / "ts" / "rbc_setback.duckdb"
     assert db.is_file()
     store = open_timeseries_store(f"duckdb:{db}")
     try:
         s = store.read("LR101.TR21")
+        u = store.read("LR101.RD01")
+        q = store.read("bacnet-599.q_hvac")
     finally:
         store.close()
-    assert len(s) == 288 and s.notna().all()
+    assert len(u) == 288 and u.notna().all()
+    assert len(s) == 288 - stale and s.notna().all()
+    assert len(q) == 288 - stale and q.notna().all()
     # the read of the step the device died in may time out: that step uses the last good
     # temperature (the staleness rule), so the run is close to, not equal to, the direct one
     a, b = direct.runs["rbc-setback"].kpis, run.kpis

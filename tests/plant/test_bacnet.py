@@ -80,7 +80,8 @@ def test_a_device_past_its_start_is_refused(shared_data, setup):
 
 def test_stale_reads_then_fallback_then_release(shared_data, setup):
     """Reads time out for 5 steps: two steps use the last good value (staleness 600 s), then
-    the plant relinquishes its commands (fallback) until reads come back."""
+    the plant reports fallback until reads come back; it writes the commands it is given
+    throughout (under the fallback: the loop's rule-based controller's)."""
     with thread_device(rc_plant(shared_data), setup) as dev:
         proxy = DroppingProxy(int(dev.address.rsplit(":", 1)[1]))
         try:
@@ -106,9 +107,7 @@ def test_stale_reads_then_fallback_then_release(shared_data, setup):
     ao = [s[2] for s in seen]
     assert stale == [0, 0, 0, 0, 300, 600, 900, 1200, 1500, 0, 0, 0]
     assert fallback == [0, 0, 0, 0, 0, 0, 1, 1, 1, 0, 0, 0]
-    assert ao[:6] == [50.0] * 6
-    assert ao[6:10] == [0.0] * 4  # relinquished: the device's default (off)
-    assert ao[10:] == [50.0] * 2  # released: commands written again
+    assert ao == [50.0] * 12  # the commands given, never relinquished while running
     assert [s[3] for s in seen] == list(range(1, 13))  # no step lost on the device
 
 

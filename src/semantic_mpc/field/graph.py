@@ -12,7 +12,9 @@ and names) the point it stands for gets::
 
 A graph point is matched by its timeseries ID (the object's name, as the device names its
 objects). Objects no graph point stands for (``advance``, ``time``, weather, powers) become
-``brick:Point`` nodes of their own under the device, as BOPTEST's ``bacnet.ttl`` has them.
+``brick:Point`` nodes of their own under the device, as BOPTEST's ``bacnet.ttl`` has them,
+each with a timeseries reference ``bacnet-<instance>.<object name>`` (where the loop stores
+what it reads from the object).
 ``smpc:bacnetAddress`` is the project's own term (BACnet's ontology has no address property).
 """
 
@@ -98,6 +100,13 @@ def bacnet_references(graph: Path | str | rdflib.Graph, layout: dict[str, Any], 
             p = INST[f"bacnet-device-{inst}/{safe}"]
             g.add((p, RDF.type, BRICK.Point))
             g.add((p, RDFS.label, Literal(name or ident)))
+            if not any((r, RDF.type, REF.TimeseriesReference) in g
+                       for r in g.objects(p, REF.hasExternalReference)):
+                # where the loop stores what it reads from this object
+                ts = BNode()
+                g.add((p, REF.hasExternalReference, ts))
+                g.add((ts, RDF.type, REF.TimeseriesReference))
+                g.add((ts, REF.hasTimeseriesId, Literal(f"bacnet-{inst}.{safe}")))
             targets = {p}
         for point in targets:
             for old in list(g.objects(point, REF.hasExternalReference)):

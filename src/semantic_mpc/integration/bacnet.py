@@ -13,7 +13,44 @@ from typing import Any
 
 from semantic_mpc.errors import GraphError
 
-__all__ = ["bacnet_points"]
+__all__ = ["bacnet_device_points", "bacnet_point_ids", "bacnet_points"]
+
+
+def _store(graph: Any) -> Any:
+    if isinstance(graph, str | Path) or not hasattr(graph, "select"):
+        from semantic_mpc.graph.store import OxigraphStore
+
+        store = OxigraphStore()
+        store.load(graph if not isinstance(graph, str) else Path(graph))
+        return store
+    return graph
+
+
+def bacnet_device_points(graph: Any) -> list[dict[str, Any]]:
+    """Every point standing for an object of a BACnet device: rows with ``device_instance``
+    (int), ``object_identifier``, ``tsid`` (None without a timeseries ID) and ``address``
+    (the device's ``smpc:bacnetAddress``, None when the graph states none)."""
+    out = []
+    for r in _store(graph).select("integration-bacnet-device-points"):
+        try:
+            inst = int(str(r["deviceInstance"]))
+        except ValueError:
+            raise GraphError(f"BACnet device: bacnet:device-instance {r['deviceInstance']!s} "
+                             "is not an integer") from None
+        out.append({"device_instance": inst, "object_identifier": str(r["objectId"]),
+                    "tsid": None if r.get("tsid") is None else str(r["tsid"]),
+                    "address": None if r.get("address") is None else str(r["address"])})
+    return out
+
+
+def bacnet_point_ids(graph: Any) -> dict[int, dict[str, str]]:
+    """Device instance -> object identifier -> the timeseries ID of the point standing for
+    it (objects whose point has none are left out)."""
+    out: dict[int, dict[str, str]] = {}
+    for r in bacnet_device_points(graph):
+        if r["tsid"] is not None:
+            out.setdefault(r["device_instance"], {})[r["object_identifier"]] = r["tsid"]
+    return out
 
 
 def bacnet_points(graph: Any, setup: Any) -> dict[str, str]:
@@ -24,12 +61,7 @@ def bacnet_points(graph: Any, setup: Any) -> dict[str, str]:
 
     from semantic_mpc.graph.store import resolve_zone
 
-    store = graph
-    if isinstance(graph, str | Path) or not hasattr(graph, "select"):
-        from semantic_mpc.graph.store import OxigraphStore
-
-        store = OxigraphStore()
-        store.load(graph if not isinstance(graph, str) else Path(graph))
+    store = _store(graph)
     zone = resolve_zone(store, setup.zone)
     rows = store.select("integration-bacnet-points", {"zone": URIRef(str(zone))})
     by_tsid: dict[str, set[str]] = {}

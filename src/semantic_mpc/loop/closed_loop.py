@@ -42,6 +42,7 @@ from semantic_mpc.loop.checkpoint import (
 from semantic_mpc.loop.disturbances import run_disturbances
 from semantic_mpc.loop.experiment import ControllerConfig, PlantConfig
 from semantic_mpc.loop.kpi import KPIs, compute_kpis
+from semantic_mpc.loop.stale_fallback import StaleReadFallback, plant_fallback, plant_stale_s
 from semantic_mpc.loop.storeio import StoreIO, StoreOutage
 from semantic_mpc.plant.base import Command
 
@@ -278,6 +279,10 @@ def run_closed_loop(
                 m = _warm_up(pl, m, setup, start=p_start, n=n_w, data_dir=data_dir,
                              actuated_gains=actuated_gains)
             t_true = float(m.t_zone)
+            # the plant's own points (a field plant's powers and weather) stored by their IDs
+            measured = dict(getattr(pl, "measured_points", None) or {})
+            stale_fb = StaleReadFallback(setup)
+            theta_in_force: Any = None
             if k0:  # replay the recorded commands through the plant
                 cmds = io.read_commands(k0)
                 if not np.isfinite(cmds).all():
@@ -296,16 +301,30 @@ def run_closed_loop(
                 t_k = times[k]
                 t_meas = t_true + noise[k]
                 reading = injector.apply(k, t_meas) if faults else t_meas
-                if reading is not None and math.isfinite(reading):
-                    io.record_state(k, reading)  # a gap or NaN leaves no point in the store
+                age = plant_stale_s(m)  # > 0: the plant's read failed, the value is its last
+                if reading is not None and math.isfinite(reading) and age == 0.0:
+                    io.record_state(k, reading)  # a gap, NaN or stale value is not stored
                 io.add(io.heat_id, t_k, band_lo[k])  # the set-points in force at t_k
                 io.add(io.cool_id, t_k, band_hi[k])
                 c0 = _time.perf_counter()
                 horizon = dist.horizon(k, n_c) if controller.family == "mpc" else None
                 if horizon is not None and faults and injector.solver_down(k):
                     horizon = dataclasses.replace(horizon, price=np.full(n_c, np.nan))
-                dec = ctrl.step(k=k, time=t_k, t_zone=math.nan if reading is None else reading,
-                                horizon=horizon, now=dist.now(k), history=io)
+                if plant_fallback(m):  # reads older than the plant's staleness limit
+                    if not stale_fb.active:
+                        log.warning("%s: step %d: the plant's reads are %g s old; the loop's "
+                                    "rule-based fallback takes over", name, k, age)
+                        stale_fb.engage(t_zone=t_true, theta=theta_in_force)
+                    dec = stale_fb.step(k=k, time=t_k, now=dist.now(k), age_s=age)
+                else:
+                    if stale_fb.active:
+                        log.warning("%s: step %d: reads are back; the controller takes over "
+                                    "again", name, k)
+                        stale_fb.release()
+                    dec = ctrl.step(k=k, time=t_k,
+                                    t_zone=math.nan if reading is None else reading,
+                                    horizon=horizon, now=dist.now(k), history=io)
+                    theta_in_force = dec.theta
                 c1 = _time.perf_counter()
                 u = dec.u
                 q_hvac = float(gain @ u)
@@ -321,6 +340,9 @@ def run_closed_loop(
                 c2 = _time.perf_counter()
                 u = _applied(m, u)  # the shares the plant applied, where it reports them
                 io.record_commands(k, u)
+                if measured and plant_stale_s(m) == 0.0:  # values of step k, read fresh
+                    for attr, ident in measured.items():
+                        io.add(ident, t_k, float(getattr(m, attr)))
                 t_ctrl += c1 - c0
                 t_plant += c2 - c1
                 t_true = float(m.t_zone)
@@ -353,7 +375,7 @@ def run_closed_loop(
                 row["ctrl_ms"][k] = (c1 - c0) * 1000.0
                 row["fallback"][k] = bool(dec.fallback)
                 row["sensor_fault"][k] = bool(dec.sensor_fault)
-                row["stale"][k] = dec.stale
+                row["stale"][k] = dec.stale or age > 0.0
                 row["solver_failed"][k] = dec.status == "solver-failed"
                 row["si_failed"][k] = bool(dec.si and dec.si_event is not None
                                            and dec.si_event.si is not None

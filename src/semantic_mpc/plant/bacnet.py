@@ -11,13 +11,20 @@ Which object is which point comes from the graph's BACnet references
 (:func:`semantic_mpc.integration.bacnet.bacnet_points`, option ``graph``) or, without a graph,
 from the device's object names (the points' timeseries IDs), as a commissioning engineer would.
 
+Every value read goes to the time-series store under its point's timeseries ID: the zone
+temperature and the commands as with any plant, and the device's other measurements
+(``q_hvac``, ``t_amb``, ``ghi``, ``q_int``) under the IDs :attr:`BACnetPlant.measured_points`
+names — from the graph's timeseries references of those objects' points (``graph bacnet``
+gives them ``bacnet-<instance>.<object name>``), else that same default.
+
 Faults: a read that times out or returns an error uses the last good value while it is no
-older than ``staleness_s`` (simulated seconds); beyond that the plant *falls back*: it
-relinquishes its commands (the device returns to its own control: lower priorities or the
-relinquish default, 0 % = off) and reports ``extras["fallback"] = 1`` until reads succeed
-again, when it writes commands again. A device that stops answering is retried for
-``resume_s`` wall seconds before the step fails; a device that comes back (with its journal)
-resumes at the step it was at. At close, every command is relinquished.
+older than ``staleness_s`` (simulated seconds) and reports its age in ``extras["stale_s"]``;
+beyond that the plant reports ``extras["fallback"] = 1`` and the loop's rule-based
+controller takes over (:mod:`semantic_mpc.loop.stale_fallback`): the plant keeps writing
+the commands it is given (the fallback's) until a read succeeds again. A device that stops
+answering is retried for ``resume_s`` wall seconds before the step fails; a device that comes
+back (with its journal) resumes at the step it was at. At close, every command is
+relinquished (null at ``priority``: the device returns to its own control).
 
 ``[plant]`` options::
 
@@ -52,6 +59,8 @@ __all__ = ["BACnetPlant", "parse_bacnet_options"]
 log = logging.getLogger(__name__)
 
 _MEAS = ("t_zone", "q_hvac", "t_amb", "ghi", "q_int")
+#: measurements besides the zone temperature, stored under their points' timeseries IDs
+STORED = ("q_hvac", "t_amb", "ghi", "q_int")
 CLOCKS = ("advance", "device")
 _KEYS = {"clock", "address", "device_instance", "local_address", "priority", "timeout_s",
          "staleness_s",
@@ -65,6 +74,7 @@ class BACnetPlant(Plant):
                  device_instance: int | None = None, local_address: str = "127.0.0.1:0",
                  priority: int = 8, timeout_s: float = 1.0, staleness_s: float = 900.0,
                  resume_s: float = 30.0, points: Mapping[str, str] | None = None,
+                 point_ids: Mapping[int, Mapping[str, str]] | None = None,
                  clock: str = "advance") -> None:
         super().__init__()
         from semantic_mpc.field.bacnet_client import check_priority
@@ -89,14 +99,21 @@ class BACnetPlant(Plant):
             raise PlantError(f"clock: expected one of {list(CLOCKS)}, got {clock!r}")
         self.clock = clock
         self._points = dict(points) if points else None
+        # device instance -> object identifier -> timeseries ID (from the graph)
+        self._point_ids = {int(d): dict(m) for d, m in (point_ids or {}).items()}
+        #: Measurement field -> timeseries ID of the device's other measurements (the loop
+        #: stores each fresh read under it); set when the device is resolved at reset
+        self.measured_points: dict[str, str] = {}
         self._client: Any = None
         self.objects: dict[str, str] = {}  # role -> object identifier
         self._last: dict[str, float] = {}
         self._last_ok_k = 0
+        self._last_ok_k_before = 0
         self.fallback = False
         self.fallback_steps = 0
         self.stale_steps = 0
         self._t0 = 0.0  # device time at reset [s]
+        self._names: dict[str, str] = {}  # role -> object name
 
     # -- connection -------------------------------------------------------------------------
     def _connect(self) -> None:
@@ -112,6 +129,10 @@ class BACnetPlant(Plant):
                                  f"device, got {found}")
             self.device_instance = found[0]
         self.objects = self._resolve()
+        ids = self._point_ids.get(int(self.device_instance), {})
+        self.measured_points = {
+            r: ids.get(self.objects[r], f"bacnet-{self.device_instance}.{self._names.get(r, r)}")
+            for r in STORED}
 
     def _resolve(self) -> dict[str, str]:
         """role -> object identifier: from the graph's references or the device's names."""
@@ -125,6 +146,7 @@ class BACnetPlant(Plant):
         for j, a in enumerate(self.setup.actuators):
             wanted[f"u:{j}"] = a.point or f"u_{a.kind}"
         out: dict[str, str] = {}
+        names = {o.identifier: o.name for o in info}
         for role, name in wanted.items():
             ident = (self._points or {}).get(role)
             if ident is not None:
@@ -141,6 +163,7 @@ class BACnetPlant(Plant):
                                  f"has {sorted(by_name)}")
         if "internal_gains" in by_name:
             out["q_int_input"] = by_name["internal_gains"]
+        self._names = {r: names.get(i, r) for r, i in out.items()}
         return out
 
     # -- plant interface --------------------------------------------------------------------
@@ -173,10 +196,8 @@ class BACnetPlant(Plant):
         def write_and_advance() -> None:
             # one WritePropertyMultiple, processed in order: commands, gains, then advance;
             # all of it again after a timeout (a restarted device has lost its commands)
-            values: list[tuple[str, float | None]] = []
-            if not self.fallback:
-                values += [(self.objects[f"u:{j}"], 100.0 * min(1.0, max(0.0, x)))
-                           for j, x in enumerate(u)]
+            values: list[tuple[str, float | None]] = [
+                (self.objects[f"u:{j}"], 100.0 * min(1.0, max(0.0, x))) for j, x in enumerate(u)]
             if q_int is not None and "q_int_input" in self.objects:
                 values.append((self.objects["q_int_input"], q_int))
             if self.clock == "advance":
@@ -250,10 +271,12 @@ class BACnetPlant(Plant):
             self._stale(k, exc)
             return dict(self._last)
         vals = {r: float(got[self.objects[r]]) for r in roles}  # type: ignore[arg-type]
+        self._last_ok_k_before = self._last_ok_k
         self._last = vals
         self._last_ok_k = k
         if self.fallback:
-            log.warning("bacnet plant: step %d: reads are back; releasing the fallback", k)
+            log.warning("bacnet plant: step %d: a good read again, %g s after the last", k,
+                        (k - self._last_ok_k_before) * self.dt)
             self.fallback = False
         return vals
 
@@ -265,13 +288,10 @@ class BACnetPlant(Plant):
                         k, exc, self._last_ok_k, age)
             return
         if not self.fallback:
-            log.warning("bacnet plant: step %d: no good read for %g s (> %g s); falling back: "
-                        "commands relinquished", k, age, self.staleness_s)
+            log.warning("bacnet plant: step %d: no good read for %g s (> %g s); reporting "
+                        "fallback (the loop's rule-based controller takes over)", k, age,
+                        self.staleness_s)
             self.fallback = True
-            try:
-                self._relinquish_all()
-            except PlantError as err:
-                log.warning("bacnet plant: relinquish failed: %s", err)
         self.fallback_steps += 1
 
     def _relinquish_all(self) -> None:
@@ -344,6 +364,12 @@ def make_bacnet_plant(options: Mapping[str, Any], *, start: pd.Timestamp, end: p
     if options.get("graph") is not None:
         from semantic_mpc.integration.bacnet import bacnet_points
 
+        from semantic_mpc.integration.bacnet import bacnet_point_ids
+
         points = bacnet_points(Path(options["graph"]), setup)
+        point_ids = bacnet_point_ids(Path(options["graph"]))
+    else:
+        point_ids = None
     kw = {k: v for k, v in options.items() if k != "graph"}
-    return BACnetPlant(setup=setup, start=start, end=end, dt=dt, points=points, **kw)
+    return BACnetPlant(setup=setup, start=start, end=end, dt=dt, points=points,
+                       point_ids=point_ids, **kw)
