@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib.metadata
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -105,3 +107,24 @@ def test_python_m_entry_point() -> None:
                           capture_output=True, text=True, timeout=60,
                           env={**os.environ, "PYTHONWARNINGS": "error::DeprecationWarning"})
     assert proc.returncode == 0 and proc.stdout.strip() == f"semantic-mpc {__version__}"
+
+
+def _sub_names(parser: argparse.ArgumentParser) -> dict[str, set[str]]:
+    """Top-level command -> its sub-commands (empty for a leaf)."""
+    def group(p: argparse.ArgumentParser) -> Any:
+        return next((a for a in p._actions if isinstance(a, argparse._SubParsersAction)), None)
+
+    out = {}
+    for name, p in group(parser).choices.items():
+        g = group(p)
+        out[name] = set(g.choices) if g is not None else set()
+    return out
+
+
+def test_the_command_table_matches_what_the_modules_register():
+    from semantic_mpc.cli import _COMMANDS, build_parser
+
+    full = _sub_names(build_parser())
+    assert set(full) == set(_COMMANDS)
+    for command in _COMMANDS:  # the modules of one command give it all its sub-commands
+        assert _sub_names(build_parser(command))[command] == full[command], command

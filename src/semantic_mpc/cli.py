@@ -35,6 +35,29 @@ _COMMAND_MODULES = (
     "semantic_mpc.fleet._cli",
 )
 
+#: The top-level commands each module registers (or extends): ``main`` imports only the
+#: modules of the command it runs, so that a quick command (``control step``) does not pay for
+#: every layer's imports; ``--help`` and unknown commands build the whole parser
+#: (``tests/test_cli.py`` checks this table against what the modules register).
+_COMMANDS: dict[str, tuple[str, ...]] = {
+    "ts": ("semantic_mpc.timeseries._cli",),
+    "bim": ("semantic_mpc.bim._cli",),
+    "graph": ("semantic_mpc.graph._cli", "semantic_mpc.field._cli"),
+    "setup": ("semantic_mpc.integration._cli",),
+    "forecast": ("semantic_mpc.forecast._cli",),
+    "plant": ("semantic_mpc.plant._cli",),
+    "run": ("semantic_mpc.loop._cli",),
+    "demo": ("semantic_mpc.loop._cli",),
+    "reproduce": ("semantic_mpc.loop._cli",),
+    "sweep": ("semantic_mpc.loop._cli",),
+    "serve": ("semantic_mpc.services._cli", "semantic_mpc.services.boptest._cli",
+              "semantic_mpc.field._cli"),
+    "control": ("semantic_mpc.services._cli",),
+    "fleet": ("semantic_mpc.fleet._cli",),
+    "doctor": (),
+    "bench": (),
+}
+
 #: ``semantic-mpc bench NAME``: NAME -> "module:function"; the function takes no argument and
 #: returns a JSON-serialisable dict (it checks its own result and raises when it is wrong).
 BENCHMARKS: dict[str, str] = {
@@ -90,7 +113,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The top-level command in ``argv`` (the first argument that is not an option)."""
+    for a in argv:
+        if a in ("-h", "--help", "--version"):
+            return None
+        if not a.startswith("-"):
+            return a
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``semantic-mpc`` parser; with ``command`` (a key of ``_COMMANDS``) only the
+    modules that register it are imported."""
     parser = argparse.ArgumentParser(
         prog="semantic-mpc",
         description="Semantic-assisted economic MPC with event-triggered system identification.",
@@ -109,13 +144,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print compact JSON")
     p.set_defaults(func=_cmd_bench)
 
+    wanted = _COMMANDS.get(command) if command is not None else None
     for module in _COMMAND_MODULES:
-        importlib.import_module(module).register(sub)
+        if wanted is None or module in wanted:
+            importlib.import_module(module).register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")

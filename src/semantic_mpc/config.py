@@ -14,6 +14,8 @@ Example ``semantic-mpc.toml``::
     max_body_bytes = 65536                     # larger request bodies get 413
     state_dir = "./state"                      # the MPC service's per-zone state files
     data_dir = "."                             # relative forecast sources in the graph
+    url = "http://127.0.0.1:8000"              # the running services: ``control step`` goes
+                                               # through them (the server holds the stores)
 
 Store URLs are parsed here (:func:`parse_graph_url`, :func:`parse_timeseries_url`) so that every
 entry point rejects a bad one with the same message.
@@ -39,7 +41,7 @@ __all__ = [
 ]
 
 _TOP_KEYS = {"graph", "timeseries", "influxdb", "services"}
-_SERVICES_KEYS = {"token", "protect_reads", "max_body_bytes", "state_dir", "data_dir"}
+_SERVICES_KEYS = {"token", "protect_reads", "max_body_bytes", "state_dir", "data_dir", "url"}
 _INFLUX_KEYS = {"token", "username", "password", "timeout", "batch_size", "retries"}
 _INFLUX_TYPES: dict[str, type | tuple[type, ...]] = {
     "token": str, "username": str, "password": str, "timeout": (int, float),
@@ -142,13 +144,15 @@ def parse_timeseries_url(url: str, *, argument: str = "timeseries") -> Timeserie
 class ServicesConfig:
     """The ``[services]`` table: the services' bearer ``token`` (None: writes are refused),
     whether reads need it too, the request-body limit [bytes], the folder of the MPC service's
-    per-zone state files and the folder relative forecast sources are taken from."""
+    per-zone state files, the folder relative forecast sources are taken from, and the URL of
+    the running services (``control step`` steps through them)."""
 
     token: str | None = field(default=None, repr=False)
     protect_reads: bool = False
     max_body_bytes: int = 65536
     state_dir: Path | None = None
     data_dir: Path | None = None
+    url: str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -258,5 +262,12 @@ def _services(table: object, path: Path, base: Path) -> ServicesConfig:
         if value is not None and (not isinstance(value, str) or not value.strip()):
             raise ConfigError(f"{path}: services.{key} must be a folder path, got {value!r}")
         dirs[key] = None if value is None else Path(_resolve(value, base))
+    url = table.get("url")
+    if url is not None and (not isinstance(url, str) or not url.startswith(("http://",
+                                                                             "https://"))
+                            or not urlsplit(url).hostname):
+        raise ConfigError(f"{path}: services.url must be an http(s) URL such as "
+                          f"'http://127.0.0.1:8000', got {url!r}")
     return ServicesConfig(token=token, protect_reads=reads, max_body_bytes=limit,
-                          state_dir=dirs["state_dir"], data_dir=dirs["data_dir"])
+                          state_dir=dirs["state_dir"], data_dir=dirs["data_dir"],
+                          url=None if url is None else url.rstrip("/"))

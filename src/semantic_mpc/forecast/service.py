@@ -13,7 +13,9 @@ Sources come from ``setup.forecasts`` (resolved from the graph's forecast nodes 
 
 The closed loop asks for a forecast every step, so the first call for a setup computes the
 whole calendar year(s) around ``start`` on the step grid once (cached per setup, ``dt`` and grid
-phase); later calls slice it (tens of microseconds).
+phase); later calls slice it (tens of microseconds). The grid is also kept on disk
+(:mod:`semantic_mpc.forecast._diskcache`, keyed by the setup and the source files' content): a new process — ``semantic-mpc control step``, a fleet worker — loads it
+(milliseconds) instead of computing it again (about a second, most of it pvlib's import).
 
 Columns (glossary names): ``t_amb`` [degC], ``ghi`` [W/m2], ``solar`` (``ghi`` in 'ghi' mode
 [W/m2]; ``sum_j g_j A_j I_j`` in 'windows' mode [W]), ``price`` [EUR/kWh], ``q_int`` [W/m2],
@@ -248,6 +250,66 @@ def _build(setup: Any, *, start_ns: int, stop_ns: int, dt_ns: int,
                    price_cover=cover, file_cover=period_file_cover, covers=covers)
 
 
+def _source_stamps(setup: Any, data_dir: object) -> list[Any]:
+    """Path and content digest of every source file the grid is computed from."""
+    from semantic_mpc.forecast._diskcache import file_stamp
+    from semantic_mpc.forecast.occupancy import PROFILE_NAMES
+    from semantic_mpc.forecast.weather import resolve_weather_source
+
+    sources = dict(setup.forecasts or {})
+    out: list[Any] = []
+    w = str(sources.get("weather") or "")
+    if w:
+        out.append(file_stamp(resolve_weather_source(w) if w.startswith("pyenergyplus:")
+                              else _resolve(w, data_dir)))  # type: ignore[arg-type]
+    for role, builtin in (("price", ("tariff",)), ("occupancy", PROFILE_NAMES)):
+        v = str(sources.get(role) or "")
+        if v and v not in builtin:
+            out.append(file_stamp(_resolve(v, data_dir)))  # type: ignore[arg-type]
+    return out
+
+
+def _cached_build(setup: Any, key: tuple[Any, ...], *, start_ns: int, stop_ns: int,
+                  dt_ns: int, data_dir: object) -> _Period:
+    """:func:`_build`, through the grid cache on disk."""
+    from semantic_mpc.forecast import _diskcache
+
+    if _diskcache.cache_dir() is None:
+        return _build(setup, start_ns=start_ns, stop_ns=stop_ns, dt_ns=dt_ns, data_dir=data_dir)
+    years = (pd.Timestamp(start_ns, tz="UTC").year, pd.Timestamp(stop_ns, tz="UTC").year)
+    try:
+        stamps = _source_stamps(setup, data_dir)
+    except ForecastError:  # _build names the bad source
+        return _build(setup, start_ns=start_ns, stop_ns=stop_ns, dt_ns=dt_ns, data_dir=data_dir)
+    digest = _diskcache.key_digest([list(key), list(years), stamps])
+    hit = _diskcache.load(digest)
+    if hit is not None:
+        header, cols = hit
+        n = len(cols["t_amb"])
+        g0 = int(header["start_ns"])
+        if g0 <= start_ns and stop_ns <= g0 + n * dt_ns and int(header["dt_ns"]) == dt_ns:
+            steps = g0 + dt_ns * np.arange(n, dtype=np.int64)
+            index = pd.DatetimeIndex(steps.astype("datetime64[ns]")).tz_localize("UTC")
+            frame = pd.DataFrame({c: cols[c] for c in COLUMNS}, index=index)
+            return _Period(start_ns=g0, dt_ns=dt_ns, frame=frame,
+                           price_source=str(header["price_source"]),
+                           price_cover=(int(header["price_cover"][0]),
+                                        int(header["price_cover"][1])),
+                           file_cover=(int(header["file_cover"][0]),
+                                       int(header["file_cover"][1])),
+                           covers=[(str(w), (int(lo), int(hi)))
+                                   for w, (lo, hi) in header["covers"]])
+    period = _build(setup, start_ns=start_ns, stop_ns=stop_ns, dt_ns=dt_ns, data_dir=data_dir)
+    f = period.frame
+    _diskcache.save(digest, {"start_ns": period.start_ns, "dt_ns": dt_ns,
+                             "price_source": period.price_source,
+                             "price_cover": list(period.price_cover),
+                             "file_cover": list(period.file_cover),
+                             "covers": [[w, list(c)] for w, c in period.covers]},
+                    {c: f[c].to_numpy() for c in COLUMNS})
+    return period
+
+
 def _persist(start_ns: int, values: np.ndarray) -> tuple[int, np.ndarray]:
     """Extend hourly prices by daily persistence: ``PERSIST_DAYS`` days on each side.
 
@@ -305,8 +367,8 @@ def forecast(setup: Any, start: object, horizon: object, *, mode: str = "perfect
         period = _CACHE.get(key)
     if (period is None or start_ns < period.start_ns
             or stop_ns > period.start_ns + period.dt_ns * len(period.frame)):
-        period = _build(setup, start_ns=start_ns, stop_ns=stop_ns, dt_ns=dt_ns,
-                        data_dir=data_dir)
+        period = _cached_build(setup, key, start_ns=start_ns, stop_ns=stop_ns, dt_ns=dt_ns,
+                               data_dir=data_dir)
         with _LOCK:
             _CACHE[key] = period
     if start_ns < period.price_cover[0] or stop_ns > period.price_cover[1]:

@@ -43,7 +43,7 @@ from semantic_mpc.loop.disturbances import run_disturbances
 from semantic_mpc.loop.experiment import ControllerConfig, PlantConfig
 from semantic_mpc.loop.kpi import KPIs, compute_kpis
 from semantic_mpc.loop.stale_fallback import StaleReadFallback, plant_fallback, plant_stale_s
-from semantic_mpc.loop.storeio import StoreIO, StoreOutage
+from semantic_mpc.loop.storeio import StoreIO, StoreOutage, open_store
 from semantic_mpc.plant.base import Command
 
 __all__ = ["ProgressCallback", "RunResult", "run_closed_loop"]
@@ -69,17 +69,6 @@ class RunResult:
     trace_path: Path | None = None
     kpi_path: Path | None = None
     timing: dict[str, Any] = field(default_factory=dict)
-
-
-def open_store(url: str) -> Any:
-    """The time-series store at ``url`` (the folder of a DuckDB file is created)."""
-    from semantic_mpc.config import parse_timeseries_url
-    from semantic_mpc.timeseries import open_timeseries_store
-
-    p = parse_timeseries_url(url)
-    if p.kind == "duckdb" and p.location != ":memory:":
-        Path(p.location).parent.mkdir(parents=True, exist_ok=True)
-    return open_timeseries_store(url)
 
 
 def _warm_up(pl: Any, m: Any, setup: ControllerSetup, *, start: pd.Timestamp, n: int,

@@ -30,13 +30,26 @@ from semantic_mpc.control.controller import Window
 from semantic_mpc.control.setup import ControllerSetup
 from semantic_mpc.errors import LoopError, TimeseriesError
 
-__all__ = ["StoreIO", "StoreOutage", "point_ids"]
+__all__ = ["StoreIO", "StoreOutage", "open_store", "point_ids"]
 
 log = logging.getLogger(__name__)
 
 
 class StoreOutage(LoopError):
     """The time-series store stayed unreachable longer than the outage limit."""
+
+
+def open_store(url: str) -> Any:
+    """The time-series store at ``url`` (the folder of a DuckDB file is created)."""
+    from pathlib import Path
+
+    from semantic_mpc.config import parse_timeseries_url
+    from semantic_mpc.timeseries import open_timeseries_store
+
+    p = parse_timeseries_url(url)
+    if p.kind == "duckdb" and p.location != ":memory:":
+        Path(p.location).parent.mkdir(parents=True, exist_ok=True)
+    return open_timeseries_store(url)
 
 
 def point_ids(setup: ControllerSetup) -> dict[str, Any]:

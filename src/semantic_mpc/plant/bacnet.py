@@ -362,9 +362,7 @@ def make_bacnet_plant(options: Mapping[str, Any], *, start: pd.Timestamp, end: p
     setup = getattr(context, "setup", None)
     points = None
     if options.get("graph") is not None:
-        from semantic_mpc.integration.bacnet import bacnet_points
-
-        from semantic_mpc.integration.bacnet import bacnet_point_ids
+        from semantic_mpc.integration.bacnet import bacnet_point_ids, bacnet_points
 
         points = bacnet_points(Path(options["graph"]), setup)
         point_ids = bacnet_point_ids(Path(options["graph"]))

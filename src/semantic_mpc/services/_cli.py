@@ -33,7 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--url", help="step through the running services at this URL (e.g. "
                                  "http://127.0.0.1:8000; token: the configuration's "
                                  "services.token, else $SEMANTIC_MPC_TOKEN) instead of opening "
-                                 "the stores")
+                                 "the stores (default: the configuration's services.url)")
+    s.add_argument("--local", action="store_true",
+                   help="open the stores in this process even when services.url is set")
     s.add_argument("--json", action="store_true", help="print the step as JSON")
     s.set_defaults(func=_cmd_control_step)
 
@@ -73,41 +75,76 @@ def control_step(config: Path, zone: str, time: str | None) -> dict[str, Any]:
         ctx.close()
 
 
-def remote_step(url: str, zone: str, time: str | None, *, config: Path | None = None
-                ) -> dict[str, Any]:
-    """One step through the running services (``POST {url}/zones/{zone}/step``)."""
-    import os
-    from urllib.parse import quote
+def remote_step(url: str, zone: str, time: str | None, *, config: Path | None = None,
+                token: str | None = None) -> dict[str, Any]:
+    """One step through the running services (``POST {url}/zones/{zone}/step``).
 
-    import httpx
+    Standard library only (``urllib``): a process that forwards one step to the services
+    starts in a fraction of the time one that opens the stores needs. A refused connection
+    raises :class:`ConnectionRefusedError`; an error answer a ConfigError with its detail."""
+    import os
+    import urllib.error
+    import urllib.request
+    from urllib.parse import quote
 
     from semantic_mpc.errors import ConfigError
 
-    token = os.environ.get("SEMANTIC_MPC_TOKEN")
-    if config is not None and config.is_file():
-        from semantic_mpc.config import load_config
+    if token is None:
+        token = os.environ.get("SEMANTIC_MPC_TOKEN")
+        if config is not None and config.is_file():
+            from semantic_mpc.config import load_config
 
-        token = load_config(config).services.token or token
-    headers = {"Authorization": f"Bearer {token}"} if token else {}
+            token = load_config(config).services.token or token
+    headers = {"Content-Type": "application/json"}
+    if token:
+        headers["Authorization"] = f"Bearer {token}"
+    req = urllib.request.Request(f"{url.rstrip('/')}/zones/{quote(zone, safe='')}/step",
+                                 data=json.dumps({"time": time}).encode("utf-8"),
+                                 headers=headers, method="POST")
     try:
-        r = httpx.post(f"{url.rstrip('/')}/zones/{quote(zone, safe='')}/step",
-                       json={"time": time}, headers=headers, timeout=60)
-    except httpx.HTTPError as exc:
-        raise ConfigError(f"--url: {url}: {exc}") from None
-    if r.status_code != 200:
+        with urllib.request.urlopen(req, timeout=60) as r:  # noqa: S310 - http(s) checked
+            data: dict[str, Any] = json.loads(r.read().decode("utf-8"))
+            return data
+    except urllib.error.HTTPError as exc:
+        body = exc.read().decode("utf-8", "replace")
         try:
-            detail = r.json().get("detail", r.text)
+            detail = json.loads(body).get("detail", body)
         except ValueError:
-            detail = r.text[:200]
-        raise ConfigError(f"{url}: {r.status_code}: {detail}")
-    data: dict[str, Any] = r.json()
-    return data
+            detail = body[:200]
+        raise ConfigError(f"{url}: {exc.code}: {detail}") from None
+    except urllib.error.URLError as exc:
+        if isinstance(exc.reason, ConnectionRefusedError):
+            raise exc.reason from None
+        raise ConfigError(f"--url: {url}: {exc.reason}") from None
+    except (TimeoutError, OSError) as exc:
+        raise ConfigError(f"--url: {url}: {exc}") from None
 
 
 def _cmd_control_step(args: argparse.Namespace) -> int:
-    if args.url:
-        out = remote_step(args.url, args.zone, args.time, config=args.config)
+    import sys
+
+    from semantic_mpc.errors import ConfigError
+
+    url, token = args.url, None
+    if url is None and not args.local and args.config.is_file():
+        from semantic_mpc.config import load_config
+
+        s = load_config(args.config).services
+        url, token = s.url, s.token
+        explicit = False
     else:
+        explicit = url is not None
+    out = None
+    if url and not args.local:
+        try:
+            out = remote_step(url, args.zone, args.time, config=args.config, token=token)
+        except ConnectionRefusedError:
+            if explicit:
+                raise ConfigError(f"--url: {url}: connection refused (is 'semantic-mpc serve "
+                                  "api' running?)") from None
+            print(f"semantic-mpc: services.url {url} refused the connection; stepping on the "
+                  "stores instead", file=sys.stderr)
+    if out is None:
         out = control_step(args.config, args.zone, args.time)
     if args.json:
         print(json.dumps(out))

@@ -6,9 +6,12 @@ runs in its own process on loopback. Measured:
 
 - ``step_*_ms``: ``POST /zones/{zone}/step`` (warm server: after its first step), per step;
 - ``setup_*_ms``: 50 concurrent ``GET /zones/{zone}/setup``;
-- ``cli_url_s`` / ``cli_url_cpu_s``: ``semantic-mpc control step --url`` as a fresh process
-  (wall and CPU time);
-- ``cli_s``: ``semantic-mpc control step`` opening the stores itself (server stopped).
+- ``cli_url_s`` / ``cli_url_cpu_s``: ``semantic-mpc control step --zone Z --json`` as a fresh
+  process with the project configuration's ``services.url`` naming the running server (the
+  default path when services run: the process forwards the step), wall and CPU time;
+  ``cli_url_runs_s``: every such run (one per step after the first);
+- ``cli_s`` / ``cli_cpu_s``: ``semantic-mpc control step --local`` opening the stores itself
+  (server stopped; the forecast grid from the disk cache the server's steps left).
 
 Each answer is checked: status optimal, four commands in [0, 1], the planned trajectory over
 N_c, every setup request answered 200 with the graph's sensor ID.
@@ -74,7 +77,7 @@ def _child_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def run(*, steps: int = 24) -> dict[str, Any]:
+def run(*, steps: int = 24, cli_runs_n: int = 5) -> dict[str, Any]:
     """Run the benchmark; return its JSON-able result (raises when an answer is wrong)."""
     import httpx
     import pandas as pd
@@ -89,18 +92,19 @@ def run(*, steps: int = 24) -> dict[str, Any]:
         setups = prepare_setups(exp, out)
         setup = next(iter(setups.values()))
         start = exp.period.start
-        times = pd.date_range(start, periods=steps + 289, freq=pd.Timedelta(seconds=setup.dt))
+        times = pd.date_range(start, periods=steps + cli_runs_n + 290,
+                              freq=pd.Timedelta(seconds=setup.dt))
         ts_url = f"duckdb:{out / 'ts.duckdb'}"
         with open_timeseries_store(ts_url) as store:  # a day of readings, then the steps'
             store.write(pd.DataFrame({"timeseries_id": "LR101.TR21", "timestamp": times,
                                       "value": 24.0 + 2.0 * np.sin(np.arange(len(times))
                                                                    / 288 * 2 * np.pi)}))
         cfg = out / "semantic-mpc.toml"
-        cfg.write_text(f'graph = "oxigraph:{out / "graph"}"\ntimeseries = "{ts_url}"\n'
-                       f'[services]\ntoken = "{_TOKEN}"\nstate_dir = "state"\n',
-                       encoding="utf-8")
         port = _free_port()
         url = f"http://127.0.0.1:{port}"
+        cfg.write_text(f'graph = "oxigraph:{out / "graph"}"\ntimeseries = "{ts_url}"\n'
+                       f'[services]\ntoken = "{_TOKEN}"\nstate_dir = "state"\n'
+                       f'url = "{url}"\n', encoding="utf-8")
         cmd = [sys.executable, "-m", "semantic_mpc.cli"]
         proc = subprocess.Popen([*cmd, "serve", "api", "--config", str(cfg), "--port",
                                  str(port)], stdout=subprocess.DEVNULL,
@@ -133,27 +137,35 @@ def run(*, steps: int = 24) -> dict[str, Any]:
             if any(code != 200 or s != "LR101.TR21" for code, _, s in answers):
                 raise BenchError(f"services bench: setup answers {answers[:3]}")
             setup_ms = np.array([ms for _, ms, _ in answers])
-            env = {**os.environ, "SEMANTIC_MPC_TOKEN": _TOKEN}
-            t_next = times[288 + steps].isoformat()
-            c0, w0 = _child_cpu(), _time.perf_counter()
-            p = subprocess.run([*cmd, "control", "step", "--config", str(cfg), "--zone", _ZONE,
-                                "--url", url, "--time", t_next, "--json"], env=env,
-                               capture_output=True, text=True, timeout=120)
-            cli_url_s, cli_url_cpu = _time.perf_counter() - w0, _child_cpu() - c0
-            if p.returncode != 0:
-                raise BenchError(f"services bench: control step --url: {p.stderr.strip()}")
-            _check(json.loads(p.stdout), setup.n_c)
+            # the acceptance's command, as written, in the configuration's folder: the
+            # services.url path (each run a new step: the next sample reaches the store first
+            # through the server's own step, so the time is given)
+            cli_runs: list[float] = []
+            cli_cpu: list[float] = []
+            for j in range(cli_runs_n):
+                t_next = times[288 + steps + j].isoformat()
+                c0, w0 = _child_cpu(), _time.perf_counter()
+                p = subprocess.run([*cmd, "control", "step", "--zone", _ZONE, "--time", t_next,
+                                    "--json"], cwd=out, capture_output=True, text=True,
+                                   timeout=120)
+                cli_runs.append(_time.perf_counter() - w0)
+                cli_cpu.append(_child_cpu() - c0)
+                if p.returncode != 0:
+                    raise BenchError(f"services bench: control step: {p.stderr.strip()}")
+                d = json.loads(p.stdout)
+                _check(d, setup.n_c)
+                if d.get("replayed") or d["time"] != t_next:
+                    raise BenchError(f"services bench: control step answered {d['time']} "
+                                     f"(replayed {d.get('replayed')}), not a new step at {t_next}")
+            cli_url_s, cli_url_cpu = float(np.median(cli_runs)), float(np.median(cli_cpu))
         finally:
             proc.terminate()
             proc.wait(timeout=30)
-        with open_timeseries_store(ts_url) as store:
-            store.write(pd.DataFrame({"timeseries_id": ["LR101.TR21"], "value": [24.5],
-                                      "timestamp": [times[288 + steps] +
-                                                    pd.Timedelta(seconds=setup.dt)]}))
         c0, w0 = _child_cpu(), _time.perf_counter()
         p = subprocess.run([*cmd, "control", "step", "--config", str(cfg), "--zone", _ZONE,
+                            "--local", "--time", times[288 + steps + cli_runs_n].isoformat(),
                             "--json"], capture_output=True, text=True, timeout=120)
-        cli_s, cli_cpu = _time.perf_counter() - w0, _child_cpu() - c0
+        cli_s, cli_local_cpu = _time.perf_counter() - w0, _child_cpu() - c0
         if p.returncode != 0:
             raise BenchError(f"services bench: control step: {p.stderr.strip()}")
         _check(json.loads(p.stdout), setup.n_c)
@@ -162,5 +174,7 @@ def run(*, steps: int = 24) -> dict[str, Any]:
             "step_p95_ms": float(np.percentile(sm, 95)),
             "setup_concurrent": 50, "setup_p50_ms": float(np.percentile(setup_ms, 50)),
             "setup_p95_ms": float(np.percentile(setup_ms, 95)),
-            "cli_url_s": cli_url_s, "cli_url_cpu_s": cli_url_cpu, "cli_s": cli_s,
-            "cli_cpu_s": cli_cpu, "load_average_1min": os.getloadavg()[0]}
+            "cli_url_s": cli_url_s, "cli_url_cpu_s": cli_url_cpu,
+            "cli_url_runs_s": [round(x, 3) for x in cli_runs],
+            "cli_url_max_s": float(max(cli_runs)), "cli_s": cli_s,
+            "cli_cpu_s": cli_local_cpu, "load_average_1min": os.getloadavg()[0]}

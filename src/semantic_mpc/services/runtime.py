@@ -135,7 +135,7 @@ class ServiceContext:
 
         self.graph = open_graph_store(self.graph_url)
         if self.timeseries_url:
-            from semantic_mpc.loop.closed_loop import open_store
+            from semantic_mpc.loop.storeio import open_store
 
             self.timeseries = open_store(self.timeseries_url)
 
