@@ -16,6 +16,10 @@ Example ``semantic-mpc.toml``::
     data_dir = "."                             # relative forecast sources in the graph
     url = "http://127.0.0.1:8000"              # the running services: ``control step`` goes
                                                # through them (the server holds the stores)
+    bacnet_priority = 8                        # field writes to BACnet devices the graph names
+    bacnet_local_address = "0.0.0.0:47808"     # the services' own BACnet/IP address
+    boptest_url = "http://127.0.0.1:5000"      # field writes to a BOPTEST test case ...
+    boptest_testid = "..."                     # ... this running test (``/advance``)
 
 Store URLs are parsed here (:func:`parse_graph_url`, :func:`parse_timeseries_url`) so that every
 entry point rejects a bad one with the same message.
@@ -41,7 +45,8 @@ __all__ = [
 ]
 
 _TOP_KEYS = {"graph", "timeseries", "influxdb", "services"}
-_SERVICES_KEYS = {"token", "protect_reads", "max_body_bytes", "state_dir", "data_dir", "url"}
+_SERVICES_KEYS = {"token", "protect_reads", "max_body_bytes", "state_dir", "data_dir", "url",
+                  "bacnet_priority", "bacnet_local_address", "boptest_url", "boptest_testid"}
 _INFLUX_KEYS = {"token", "username", "password", "timeout", "batch_size", "retries"}
 _INFLUX_TYPES: dict[str, type | tuple[type, ...]] = {
     "token": str, "username": str, "password": str, "timeout": (int, float),
@@ -144,8 +149,10 @@ def parse_timeseries_url(url: str, *, argument: str = "timeseries") -> Timeserie
 class ServicesConfig:
     """The ``[services]`` table: the services' bearer ``token`` (None: writes are refused),
     whether reads need it too, the request-body limit [bytes], the folder of the MPC service's
-    per-zone state files, the folder relative forecast sources are taken from, and the URL of
-    the running services (``control step`` steps through them)."""
+    per-zone state files, the folder relative forecast sources are taken from, the URL of
+    the running services (``control step`` steps through them), and the field outputs the
+    MPC service writes commands to where the graph says so (BACnet priority and local
+    address; a BOPTEST server and running test)."""
 
     token: str | None = field(default=None, repr=False)
     protect_reads: bool = False
@@ -153,6 +160,10 @@ class ServicesConfig:
     state_dir: Path | None = None
     data_dir: Path | None = None
     url: str | None = None
+    bacnet_priority: int = 8
+    bacnet_local_address: str = "127.0.0.1:0"
+    boptest_url: str | None = None
+    boptest_testid: str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -262,12 +273,33 @@ def _services(table: object, path: Path, base: Path) -> ServicesConfig:
         if value is not None and (not isinstance(value, str) or not value.strip()):
             raise ConfigError(f"{path}: services.{key} must be a folder path, got {value!r}")
         dirs[key] = None if value is None else Path(_resolve(value, base))
-    url = table.get("url")
-    if url is not None and (not isinstance(url, str) or not url.startswith(("http://",
-                                                                             "https://"))
-                            or not urlsplit(url).hostname):
-        raise ConfigError(f"{path}: services.url must be an http(s) URL such as "
-                          f"'http://127.0.0.1:8000', got {url!r}")
+    urls: dict[str, str | None] = {}
+    for key in ("url", "boptest_url"):
+        url = table.get(key)
+        if url is not None and (not isinstance(url, str) or not url.startswith(("http://",
+                                                                                 "https://"))
+                                or not urlsplit(url).hostname):
+            raise ConfigError(f"{path}: services.{key} must be an http(s) URL such as "
+                              f"'http://127.0.0.1:8000', got {url!r}")
+        urls[key] = None if url is None else url.rstrip("/")
+    prio = table.get("bacnet_priority", 8)
+    if isinstance(prio, bool) or not isinstance(prio, int) or not 1 <= prio <= 16:
+        raise ConfigError(f"{path}: services.bacnet_priority must be an integer 1..16 (8 = "
+                          f"manual operator), got {prio!r}")
+    local = table.get("bacnet_local_address", "127.0.0.1:0")
+    host, _, port = str(local).rpartition(":")
+    if not isinstance(local, str) or not host or not port.isdigit() or int(port) > 65535:
+        raise ConfigError(f"{path}: services.bacnet_local_address must be HOST:PORT, got "
+                          f"{local!r}")
+    testid = table.get("boptest_testid")
+    if testid is not None and (not isinstance(testid, str) or not testid.strip()
+                               or not testid.isprintable() or "/" in testid):
+        raise ConfigError(f"{path}: services.boptest_testid must be a BOPTEST test id, got "
+                          f"{testid!r}")
+    if (testid is None) != (urls["boptest_url"] is None):
+        raise ConfigError(f"{path}: services.boptest_url and services.boptest_testid go "
+                          "together (the server and the running test the commands go to)")
     return ServicesConfig(token=token, protect_reads=reads, max_body_bytes=limit,
                           state_dir=dirs["state_dir"], data_dir=dirs["data_dir"],
-                          url=None if url is None else url.rstrip("/"))
+                          url=urls["url"], bacnet_priority=prio, bacnet_local_address=local,
+                          boptest_url=urls["boptest_url"], boptest_testid=testid)

@@ -27,7 +27,7 @@ import pandas as pd
 from semantic_mpc.errors import PlantError, ValidationError
 from semantic_mpc.plant.base import Command, Measurement, Plant, check_period
 
-__all__ = ["BoptestPlant", "boptest_plant", "parse_boptest_options"]
+__all__ = ["BoptestPlant", "boptest_plant", "command_body", "parse_boptest_options"]
 
 _K = 273.15
 
@@ -160,24 +160,7 @@ class BoptestPlant(Plant):
             now = self._seconds(self._time_after(self._k or 0))
             self._initialize(now, self._baseline_steps * self.dt)
         self._commanded = True
-        body: dict[str, Any] = {}
-        setpoint_mode = command.t_set_heat is not None or command.t_set_cool is not None
-        if command.u and not setpoint_mode:
-            if len(command.u) != len(self.roles.actuators):
-                raise ValidationError(f"command.u: expected {len(self.roles.actuators)} "
-                                      f"actuator shares, got {len(command.u)}")
-            for name, v in zip(self.roles.actuators, command.u, strict=True):
-                body[name] = float(v)
-                body[name[:-2] + "_activate"] = 1
-        for point, sp in ((self.roles.heating_setpoint, command.t_set_heat),
-                          (self.roles.cooling_setpoint, command.t_set_cool)):
-            if sp is not None:
-                if point is None:
-                    raise PlantError("BOPTEST plant: the graph names no set-point input for "
-                                     "a setpoint command")
-                body[point] = float(sp) + _K
-                body[point[:-2] + "_activate"] = 1
-        return self._advance(body)
+        return self._advance(command_body(self.roles, command))
 
     def _close(self) -> None:
         try:
@@ -190,6 +173,30 @@ class BoptestPlant(Plant):
         finally:
             if self._own_client and self._client is not None:
                 self._client.close()
+
+
+def command_body(roles: Any, command: Command) -> dict[str, Any]:
+    """The ``/advance`` body of a command on the inputs ``roles`` names (each with its
+    ``_activate`` flag): the set-points [K] when the command has any, else the actuator
+    shares."""
+    body: dict[str, Any] = {}
+    setpoint_mode = command.t_set_heat is not None or command.t_set_cool is not None
+    if command.u and not setpoint_mode:
+        if len(command.u) != len(roles.actuators):
+            raise ValidationError(f"command.u: expected {len(roles.actuators)} "
+                                  f"actuator shares, got {len(command.u)}")
+        for name, v in zip(roles.actuators, command.u, strict=True):
+            body[name] = float(v)
+            body[name[:-2] + "_activate"] = 1
+    for point, sp in ((roles.heating_setpoint, command.t_set_heat),
+                      (roles.cooling_setpoint, command.t_set_cool)):
+        if sp is not None:
+            if point is None:
+                raise PlantError("BOPTEST plant: the graph names no set-point input for "
+                                 "a setpoint command")
+            body[point] = float(sp) + _K
+            body[point[:-2] + "_activate"] = 1
+    return body
 
 
 def boptest_plant(options: Any, *, start: pd.Timestamp, end: pd.Timestamp, dt: float,

@@ -54,7 +54,7 @@ def create_app(*, graph: str, timeseries: str | None = None, token: str | None =
                protect_reads: bool = False, max_body_bytes: int = 65536,
                state_dir: str | Path | None = None, data_dir: str | Path | None = None,
                capacity_mode: str = DEFAULT_CAPACITY_MODE,
-               schedule: list[str] | None = None) -> Any:
+               schedule: list[str] | None = None, field_settings: Any = None) -> Any:
     """The services app over the graph store ``graph`` and the time-series store
     ``timeseries`` (URLs as in the project configuration); ``schedule`` names zones the
     scheduler steps every dt on the wall clock. Returns the ASGI app (the FastAPI app behind
@@ -66,7 +66,7 @@ def create_app(*, graph: str, timeseries: str | None = None, token: str | None =
                          protect_reads=protect_reads, max_body_bytes=max_body_bytes,
                          state_dir=None if state_dir is None else Path(state_dir),
                          data_dir=None if data_dir is None else Path(data_dir),
-                         capacity_mode=capacity_mode)
+                         capacity_mode=capacity_mode, field_settings=field_settings)
     ctx.open()
 
     @asynccontextmanager
@@ -125,4 +125,5 @@ def app_from_config(config: ProjectConfig | str | Path, *,
         state_dir = cfg.path.resolve().parent / "state"
     return create_app(graph=cfg.graph_url, timeseries=cfg.timeseries_url, token=s.token,
                       protect_reads=s.protect_reads, max_body_bytes=s.max_body_bytes,
-                      state_dir=state_dir, data_dir=s.data_dir, schedule=schedule)
+                      state_dir=state_dir, data_dir=s.data_dir, schedule=schedule,
+                      field_settings=s)

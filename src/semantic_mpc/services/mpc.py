@@ -37,6 +37,20 @@ class StepRequest(BaseModel):
                                  "null = read it from the time-series store")
 
 
+class FieldWrite(BaseModel):
+    """Where the step's commands went besides the store (docs/services.md)."""
+
+    kind: str = Field(description="bacnet or boptest")
+    target: str = Field(description="the device or test written to")
+    written: bool
+    error: str | None = Field(description="why the write failed (the commands are in the "
+                                          "store regardless)")
+    objects: list[str] | None = Field(default=None, description="BACnet objects written")
+    inputs: list[str] | None = Field(default=None, description="BOPTEST inputs written")
+    t_zone_next: float | None = Field(default=None, description="BOPTEST: the zone "
+                                      "temperature at the step's end, stored [degC]")
+
+
 class StepResponse(BaseModel):
     """One step's decision (null where a number does not apply)."""
 
@@ -63,6 +77,8 @@ class StepResponse(BaseModel):
     fallback: str
     solve_ms: float | None
     cost: float | None = Field(description="planned cost over the horizon [currency]")
+    field: FieldWrite | None = Field(default=None, description="the commands written to "
+                                     "the field where the graph says so (BACnet, BOPTEST)")
     replayed: bool = Field(description="true: the recorded answer of a repeated step")
 
 

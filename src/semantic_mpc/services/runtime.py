@@ -11,7 +11,9 @@ A step at time t (``POST /zones/{zone}/step``, ``semantic-mpc control step``, th
 3. the controller step: event-triggered identification over a window read from the store by
    the graph's sensor and actuator IDs (states and commands) and the forecast service
    (disturbances); the economic MPC; the fallback chain;
-4. the commands written to the store under the actuator point IDs at t;
+4. the commands written to the store under the actuator point IDs at t, and to the field
+   where the graph says so (:mod:`semantic_mpc.services.field`: BACnet objects, a BOPTEST
+   test);
 5. the controller's state saved (``<state_dir>/<zone>.json``, atomically) and the step
    appended to ``<zone>.steps.jsonl``: a restarted service continues bit-identically.
 
@@ -117,6 +119,8 @@ class ServiceContext:
     state_dir: Path | None = None
     data_dir: Path | None = None
     capacity_mode: str = DEFAULT_CAPACITY_MODE
+    #: the configuration's ``[services]`` (field outputs: BACnet priority, BOPTEST test)
+    field_settings: Any = None
     graph: Any = None
     timeseries: Any = None
     lock: threading.RLock = field(default_factory=threading.RLock)
@@ -245,6 +249,12 @@ class ZoneRuntime:
         self.records: list[dict[str, Any]] = []
         self.lock = threading.Lock()
         self.history = StoreHistory(self)
+        from semantic_mpc.services.field import field_output
+
+        try:  # where the graph says the commands go besides the store (BACnet, BOPTEST)
+            self.field = field_output(ctx.graph, self.setup, ctx.field_settings)
+        except SemanticMPCError as exc:
+            raise fail(exc) from None
         self.state_path: Path | None = None
         if ctx.state_dir is not None:
             ctx.state_dir.mkdir(parents=True, exist_ok=True)
@@ -301,12 +311,34 @@ class ZoneRuntime:
             self.epoch = self.k = self.last = None
             self.records = []
             self.kpis = dict.fromkeys(self.kpis, 0.0)
+            if self.field is not None:
+                self.field.close()  # BACnet: commands relinquished
             for p in (self.state_path, self._steps_path):
                 if p is not None and p.exists():
                     p.unlink()
 
     def close(self) -> None:
-        pass
+        """Hand the field back: BACnet commands relinquished (the device's own control)."""
+        if self.field is not None:
+            self.field.close()
+
+    def _write_field(self, time: pd.Timestamp, u: np.ndarray) -> dict[str, Any] | None:
+        """The step's commands to the field output; a failure is reported, not raised."""
+        f = self.field
+        if f is None:
+            return None
+        out: dict[str, Any] = {"kind": f.kind, "target": f.target, "written": False,
+                               "error": None}
+        try:
+            with self.ctx.ts_lock:
+                out.update(f.write(time=time, u=[float(x) for x in u], dt=self.setup.dt,
+                                   store=self.store, temp_id=self.temp_id))
+            out["written"] = True
+        except SemanticMPCError as exc:
+            out["error"] = short(str(exc))
+            log.warning("zone %s at %s: writing the commands to %s failed: %s", self.zone,
+                        time.isoformat(), f.target, exc)
+        return out
 
     # -- the step ------------------------------------------------------------------------------
     def _measurement(self, t: pd.Timestamp, t_zone: float | None) -> float:
@@ -386,6 +418,7 @@ class ZoneRuntime:
                 self.store.write(pd.DataFrame({"timeseries_id": self.act_ids,
                                                "timestamp": [time] * len(self.act_ids),
                                                "value": u}))
+            field_write = self._write_field(time, u)
             res = dec.mpc
             planned = res is not None and res.success
             times_pred = pd.date_range(time, periods=n_c + 1, freq=pd.Timedelta(seconds=dt))
@@ -406,7 +439,7 @@ class ZoneRuntime:
                 "theta": [float(x) for x in dec.theta], "fallback": dec.fallback,
                 "solve_ms": finite(dec.solve_ms),
                 "cost": finite(res.cost) if planned and res is not None else None,
-                "replayed": False}
+                "field": field_write, "replayed": False}
             # the service's running tally (at the step starts)
             lo, hi, occ = comfort_bounds(self.setup, pd.DatetimeIndex([time]))
             e_kwh = float(self.p_max @ u) * dt / 3.6e6
