@@ -180,7 +180,16 @@ def test_services_table(tmp_path) -> None:
     ('protect_reads = "yes"', r"services\.protect_reads must be true or false, got 'yes'"),
     ('max_body_bytes = 10', r"services\.max_body_bytes must be an integer in \[256, "),
     ('state_dir = 3', r"services\.state_dir must be a folder path, got 3"),
-    ('tokens = "x"', r"unknown key 'services\.tokens'; expected keys: data_dir, "),
+    ('tokens = "x"', r"unknown key 'services\.tokens'; expected keys: bacnet_local_address, "
+                     r"bacnet_priority, boptest_testid, boptest_url, data_dir, "),
+    ('url = "localhost:8000"', r"services\.url must be an http\(s\) URL such as "
+                               r"'http://127\.0\.0\.1:8000', got 'localhost:8000'"),
+    ('bacnet_priority = 0', r"services\.bacnet_priority must be an integer 1\.\.16"),
+    ('bacnet_local_address = "x"', r"services\.bacnet_local_address must be HOST:PORT"),
+    ('boptest_url = "http://127.0.0.1:5000"',
+     r"services\.boptest_url and services\.boptest_testid go together"),
+    ('boptest_url = "http://h:5000"\nboptest_testid = "a/b"',
+     r"services\.boptest_testid must be a BOPTEST test id, got 'a/b'"),
 ])
 def test_services_errors(tmp_path, body, match) -> None:
     path = _write(tmp_path, f'graph = "oxigraph:g"\ntimeseries = "duckdb:t"\n[services]\n{body}\n')
