@@ -28,6 +28,9 @@ log = logging.getLogger(__name__)
 DEFAULT_PRIORITY = 8
 
 T = TypeVar("T")
+#: a request's bacpypes3 state machine ends this long after our timeout (which fires first
+#: and raises FieldTimeout; the state machine's own timeout would be an abort reply)
+_SSM_GRACE_MS = 200
 
 
 class FieldIOError(PlantError):
@@ -94,6 +97,13 @@ class BACnetClient:
                 port = s.getsockname()[1]
         app = Application.from_args(_app_args(f"{host}:{port}", instance,
                                                f"semantic-mpc client {instance}"))
+        # bacpypes3 retransmits a confirmed request on its own (3 retries, 3 s apart) even
+        # after the caller gave up; its invoke ID is freed at once and, at ~100 requests/s,
+        # reused within seconds — a late answer to the abandoned request then completed the
+        # new one (an advance acknowledged that the device never took: the next step's
+        # advance was out of range). No retransmissions of its own (ours retry), and each
+        # request's state machine lives just past our timeout (set per request in _run).
+        app.device_object.numberOfApduRetries = 0
         await asyncio.sleep(0.01)  # let bacpypes3 bind its socket
         return app
 
@@ -101,6 +111,8 @@ class BACnetClient:
     def _run(self, coro: Coroutine[Any, Any, T], *, timeout: float | None = None,
              what: str = "request", identifier: str = "") -> T:
         t = self.timeout_s if timeout is None else timeout
+        if self._app is not None:  # read by the request's state machine when it starts
+            self._app.device_object.apduTimeout = int(t * 1000) + _SSM_GRACE_MS
         try:
             return self._loop.run_until_complete(asyncio.wait_for(coro, t))
         except TimeoutError:

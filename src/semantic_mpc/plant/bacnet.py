@@ -208,7 +208,24 @@ class BACnetPlant(Plant):
         self._retry(write_and_advance, what=f"step {k}")
         if self.clock == "device":
             self._wait_for_device_time(self._t0 + (k + 1) * self.dt)
-        self._read_all(k=k + 1)
+        want = (k + 1) * self.dt
+        for attempt in range(3):
+            vals = self._read_all(k=k + 1)
+            if self.clock != "advance" or self._last_ok_k != k + 1:
+                break  # the device's own clock, or a stale read (its time is unknown)
+            t_dev = vals["time"]
+            if abs(t_dev - want) <= max(1e-3, 1e-6 * want):
+                break
+            if abs(t_dev - k * self.dt) <= max(1e-3, 1e-6 * want) and attempt < 2:
+                # an acknowledgement for a step the device did not take: take it now
+                log.warning("bacnet plant: step %d: device %s is at %g s after the advance, "
+                            "not %g s; writing the step again", k, self.device_instance,
+                            t_dev, want)
+                self._retry(write_and_advance, what=f"step {k}")
+                continue
+            raise PlantError(f"bacnet plant: step {k}: device {self.device_instance} at "
+                             f"{self.address} is at simulated time {t_dev:g} s, expected "
+                             f"{want:g} s (one device per controller run)")
         return self._measurement(k + 1)
 
     def _close(self) -> None:
