@@ -75,6 +75,7 @@ class BACnetClient:
         self._wpm = True
         self._rpm_specs: dict[tuple[str, ...], Any] = {}
         self._address: Any = None
+        self._apdu_ms = 0  # the apduTimeout in force [ms]
         # the client's own event loop, run in the calling thread for each request (no thread
         # hand-off per request; not thread-safe: use one client per thread)
         self._loop = asyncio.new_event_loop()
@@ -111,8 +112,10 @@ class BACnetClient:
     def _run(self, coro: Coroutine[Any, Any, T], *, timeout: float | None = None,
              what: str = "request", identifier: str = "") -> T:
         t = self.timeout_s if timeout is None else timeout
-        if self._app is not None:  # read by the request's state machine when it starts
-            self._app.device_object.apduTimeout = int(t * 1000) + _SSM_GRACE_MS
+        ms = int(t * 1000) + _SSM_GRACE_MS
+        if self._app is not None and ms != self._apdu_ms:  # read by the request's state
+            self._app.device_object.apduTimeout = ms     # machine when it starts
+            self._apdu_ms = ms
         try:
             return self._loop.run_until_complete(asyncio.wait_for(coro, t))
         except TimeoutError:
