@@ -143,6 +143,16 @@ def test_cli_from_the_layout_and_by_discovery(shared_data, paper_setup, tmp_path
             pl.reset()
             assert pl.objects["u:3"] == "analog-output,11"
             assert pl.objects["t_zone"] == "analog-input,3"
+            # what it reads besides the zone temperature is stored under the graph's IDs
+            assert pl.measured_points == {r: f"bacnet-599.{r}"
+                                          for r in ("q_hvac", "t_amb", "ghi", "q_int")}
+        out3 = tmp_path / "renamed.ttl"  # an engineer's own ID for the HVAC power point
+        out3.write_text(out2.read_text().replace('"bacnet-599.q_hvac"', '"AHU1.PWR"'))
+        with make_bacnet_plant({"address": dev.address, "graph": out3}, start=START,
+                               end=START + pd.Timedelta(hours=1), dt=300,
+                               context=PlantContext(setup=paper_setup)) as pl:
+            pl.reset()
+            assert pl.measured_points["q_hvac"] == "AHU1.PWR"
     capsys.readouterr()
     assert main(["graph", "bacnet", str(ABOX)]) == 1
     assert "give exactly one of --layout" in capsys.readouterr().err
