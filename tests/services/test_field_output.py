@@ -84,6 +84,15 @@ def test_steps_write_the_commands_to_the_device_and_hand_them_back(shared_data, 
             obj = dev._objects[f"u:{j}"]
             assert obj.currentCommandPriority.null is not None
             assert float(obj.presentValue) == 0.0  # the device's relinquish default
+        # a one-off step (semantic-mpc control step) leaves its commands in force
+        ctx = _ctx(env, graph, bacnet_priority=9)
+        ctx.relinquish_at_close = False
+        try:
+            out = runtime_of(ctx, ZONE).step(T0 + pd.Timedelta(minutes=10), t_zone=27.0)
+        finally:
+            ctx.close()
+        assert out["k"] == 2 and out["field"]["written"]  # restored from the state files
+        assert dev._objects["u:0"].currentCommandPriority.unsigned == 9
 
 
 def test_a_silent_device_is_reported_and_the_step_succeeds(tmp_path: Path, graph_dir: Path):

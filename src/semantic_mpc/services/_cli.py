@@ -66,7 +66,8 @@ def control_step(config: Path, zone: str, time: str | None) -> dict[str, Any]:
     if state_dir is None and cfg.path is not None:
         state_dir = cfg.path.resolve().parent / "state"
     ctx = ServiceContext(graph_url=cfg.graph_url, timeseries_url=cfg.timeseries_url,
-                         state_dir=state_dir, data_dir=s.data_dir, field_settings=s)
+                         state_dir=state_dir, data_dir=s.data_dir, field_settings=s,
+                         relinquish_at_close=False)
     ctx.open()
     try:
         rt = runtime_of(ctx, zone)

@@ -8,7 +8,8 @@ graph says where they go, besides the time-series store.
   through the client the ``bacnet`` plant kind uses
   (:class:`~semantic_mpc.field.bacnet_client.BACnetClient`). When the service stops (and when
   the zone's state is reset) the commands are relinquished: null at that priority, so the
-  device returns to its own control.
+  device returns to its own control; a one-off ``semantic-mpc control step`` leaves its
+  commands in force (a later step or the services replace or relinquish them).
 - **BOPTEST**: the graph holds BOPTEST point references (``smpc:BoptestReference``, the spec's
   ``[boptest]`` table) and the configuration names a server and a running test
   (``services.boptest_url``, ``services.boptest_testid``). Each step posts the commands to
@@ -77,11 +78,12 @@ class BACnetOutput:
             return
         self._client.write_many([(o, None) for o in self.objects], priority=self.priority)
 
-    def close(self) -> None:
+    def close(self, *, relinquish: bool = True) -> None:
         if self._client is None:
             return
         try:
-            self.relinquish()
+            if relinquish:
+                self.relinquish()
         except SemanticMPCError as exc:
             log.warning("%s: relinquishing at close failed: %s", self.target, exc)
         finally:
@@ -132,7 +134,7 @@ class BoptestOutput:
             out["t_zone_next"] = t_c
         return out
 
-    def close(self) -> None:
+    def close(self, *, relinquish: bool = True) -> None:
         pass
 
 

@@ -121,6 +121,9 @@ class ServiceContext:
     capacity_mode: str = DEFAULT_CAPACITY_MODE
     #: the configuration's ``[services]`` (field outputs: BACnet priority, BOPTEST test)
     field_settings: Any = None
+    #: hand the field back at close (the server: yes; a one-off ``control step``: its
+    #: commands stay in force at their priority until the next step writes new ones)
+    relinquish_at_close: bool = True
     graph: Any = None
     timeseries: Any = None
     lock: threading.RLock = field(default_factory=threading.RLock)
@@ -145,7 +148,7 @@ class ServiceContext:
 
     def close(self) -> None:
         for rt in list(self.runtimes.values()):
-            rt.close()
+            rt.close(relinquish=self.relinquish_at_close)
         self.runtimes.clear()  # they hold the store; restored from their files on next use
         if self.timeseries is not None:
             self.timeseries.close()
@@ -317,10 +320,11 @@ class ZoneRuntime:
                 if p is not None and p.exists():
                     p.unlink()
 
-    def close(self) -> None:
-        """Hand the field back: BACnet commands relinquished (the device's own control)."""
+    def close(self, *, relinquish: bool = True) -> None:
+        """Close the field output; ``relinquish``: hand the field back first (BACnet
+        commands relinquished: the device's own control)."""
         if self.field is not None:
-            self.field.close()
+            self.field.close(relinquish=relinquish)
 
     def _write_field(self, time: pd.Timestamp, u: np.ndarray) -> dict[str, Any] | None:
         """The step's commands to the field output; a failure is reported, not raised."""
