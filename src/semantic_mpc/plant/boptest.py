@@ -25,11 +25,12 @@ from typing import Any
 import pandas as pd
 
 from semantic_mpc.errors import PlantError, ValidationError
+from semantic_mpc.integration.boptest_wire import Kelvin, celsius, dumps, loads
 from semantic_mpc.plant.base import Command, Measurement, Plant, check_period
 
 __all__ = ["BoptestPlant", "boptest_plant", "parse_boptest_options"]
 
-_K = 273.15
+_JSON_HEADERS = {"content-type": "application/json"}
 
 
 class BoptestPlant(Plant):
@@ -79,12 +80,16 @@ class BoptestPlant(Plant):
         return self._client
 
     def _call(self, method: str, path: str, body: Any = None) -> Any:
+        # kelvin values go both ways as exact decimals (integration.boptest_wire): the
+        # degC double we send or read is the one the other side meant
         try:
-            r = self._http().request(method, self.url + path, json=body)
+            r = self._http().request(method, self.url + path,
+                                     content=None if body is None else dumps(body),
+                                     headers=_JSON_HEADERS)
         except Exception as exc:  # noqa: BLE001 - httpx errors, one message
             raise PlantError(f"BOPTEST {method} {self.url}{path}: {exc}") from exc
         try:
-            doc = r.json()
+            doc = loads(r.content)
         except ValueError:
             doc = None
         if r.status_code != 200:
@@ -102,10 +107,12 @@ class BoptestPlant(Plant):
             raise PlantError(f"BOPTEST: the answer lacks {self.roles.zone_temperature!r} "
                              f"(got {sorted(y)[:10] if isinstance(y, dict) else y!r})")
 
-        def get(quantity: str, offset: float = 0.0) -> float:
+        def get(quantity: str, kelvin: bool = False) -> float:
             name = self.measurement_points.get(quantity)
             v = None if name is None else y.get(name)
-            return math.nan if v is None else float(v) - offset
+            if v is None:
+                return math.nan
+            return celsius(v) if kelvin else float(v)
 
         extras = {"boptest_time": float(y.get("time", math.nan))}
         # the shares the case applied (the embedded baseline's or the overrides)
@@ -113,8 +120,11 @@ class BoptestPlant(Plant):
             v = y.get(name)
             if v is not None:
                 extras[f"u_{i}"] = float(v)
-        return Measurement(time=when, t_zone=float(y[self.roles.zone_temperature]) - _K,
-                           q_hvac=math.nan, t_amb=get("outdoor_air_temperature", _K),
+        t_zone = y[self.roles.zone_temperature]
+        if t_zone is None:
+            raise PlantError(f"BOPTEST: {self.roles.zone_temperature!r} is null at {when}")
+        return Measurement(time=when, t_zone=celsius(t_zone),
+                           q_hvac=math.nan, t_amb=get("outdoor_air_temperature", True),
                            ghi=get("global_horizontal_irradiance"), q_int=math.nan,
                            extras=extras)
 
@@ -175,7 +185,7 @@ class BoptestPlant(Plant):
                 if point is None:
                     raise PlantError("BOPTEST plant: the graph names no set-point input for "
                                      "a setpoint command")
-                body[point] = float(sp) + _K
+                body[point] = Kelvin(float(sp))
                 body[point[:-2] + "_activate"] = 1
         return self._advance(body)
 

@@ -10,7 +10,6 @@ No traceback ever reaches a response: failures are one-line messages.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 from typing import Any
@@ -22,6 +21,7 @@ from starlette.concurrency import run_in_threadpool
 
 from semantic_mpc._version import __version__
 from semantic_mpc.errors import ConfigError
+from semantic_mpc.integration import boptest_wire
 from semantic_mpc.services.boptest.worker import TestManager
 
 __all__ = ["API_VERSION", "create_app"]
@@ -32,13 +32,21 @@ log = logging.getLogger(__name__)
 API_VERSION = "1.0.0-dev"
 
 
+class _WireJSON(JSONResponse):
+    """JSON with kelvin points written exactly (:mod:`~semantic_mpc.integration.boptest_wire`:
+    a client's ``- 273.15`` in decimal gives back the emulator's degC double)."""
+
+    def render(self, content: Any) -> bytes:
+        return boptest_wire.dumps(content).encode("utf-8")
+
+
 def _envelope(status: int, message: str, payload: Any,
               worker_s: float | None = None) -> JSONResponse:
     headers = None
     if worker_s is not None:  # W3C Server-Timing: the worker's share of the request
         headers = {"Server-Timing": f"worker;dur={worker_s * 1000.0:.3f}"}
-    return JSONResponse({"status": status, "message": message, "payload": payload},
-                        status_code=status, headers=headers)
+    return _WireJSON({"status": status, "message": message, "payload": payload},
+                     status_code=status, headers=headers)
 
 
 def _number(text: str) -> Any:
@@ -65,7 +73,8 @@ async def _body(request: Request) -> tuple[Any, JSONResponse | None]:
             out[key] = values if key == "point_names" else _number(values[0])
         return out, None
     try:
-        return json.loads(raw), None
+        # numbers keep their text: a kelvin set-point converts to degC exactly
+        return boptest_wire.loads(raw), None
     except (ValueError, UnicodeDecodeError) as exc:
         return None, _envelope(400, f"Request body: invalid JSON ({exc}).", None)
 

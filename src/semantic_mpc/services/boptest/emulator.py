@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from semantic_mpc.errors import ConfigError
+from semantic_mpc.integration.boptest_wire import Kelvin, celsius
 from semantic_mpc.services.boptest.catalogue import PRICE_SCENARIOS, TIME_PERIODS, CaseBundle
 
 __all__ = ["Emulator", "Reply", "baseline_days"]
@@ -97,6 +98,8 @@ class Emulator:
         self.t = 0.0
         self.end_time = math.inf
         self._overrides: dict[str, float] = {}
+        self._override_c: dict[str, float] = {}  # set-point overrides in degC (exact)
+        self._celsius: dict[str, float] = {}  # the state's kelvin points, in degC
         self._history: dict[str, list[float]] = {}
         self._trace: dict[str, list[Any]] = {}
         self._ratios: list[float] = []
@@ -129,8 +132,25 @@ class Emulator:
             return float(self._q_int[k])
         return math.nan
 
-    def _state(self) -> dict[str, float]:
-        return {"time": self.t, **self._current}
+    def _celsius_now(self, p: Any, k: int) -> float | None:
+        """degC of a kelvin quantity at step k (None for other quantities)."""
+        q = p.quantity
+        if q == "outdoor_air_temperature":
+            return float(self._t_amb[k])
+        if q == "comfort_lower":
+            return float(self._lower[k])
+        if q == "comfort_upper":
+            return float(self._upper[k])
+        return None
+
+    def _state(self) -> dict[str, Any]:
+        """The payload of /advance and /initialize: kelvin points as :class:`Kelvin` (written
+        as exact decimals, so that a client's ``- 273.15`` gives back our degC double)."""
+        out: dict[str, Any] = {"time": self.t, **self._current}
+        for name, c in self._celsius.items():
+            if math.isfinite(c) and name in out:
+                out[name] = Kelvin(c)
+        return out
 
     def _record(self, values: dict[str, float]) -> None:
         self._current = values
@@ -167,7 +187,7 @@ class Emulator:
     def _active_setpoint(self, quantity: str) -> float | None:
         for name, p in self.inputs.items():
             if p.quantity == quantity and name in self._overrides:
-                return self._overrides[name] - _K
+                return self._override_c.get(name, self._overrides[name] - _K)
         return None
 
     # -- plant stepping ----------------------------------------------------------------------
@@ -188,14 +208,19 @@ class Emulator:
         self._t_zone = float(m.t_zone)
         k1 = self._k(self.t)
         values: dict[str, float] = {}
+        kelvin: dict[str, float] = {}
         for name, p in self.measurements.items():
             if p.quantity == "zone_air_temperature":
+                kelvin[name] = self._t_zone
                 values[name] = self._t_zone + _K
             elif p.quantity == "actuator_power":
                 i = self._power_index[name]
                 values[name] = float(self.p_max[i] * u[i])
             else:
                 values[name] = self._quantity_now(p, k)
+                c = self._celsius_now(p, k)
+                if c is not None:
+                    kelvin[name] = c
         for name, p in self.inputs.items():
             if p.quantity == "actuator_share":
                 values[name] = float(u[self._act_index[name]])
@@ -203,7 +228,9 @@ class Emulator:
                 sp = heat_sp
                 v = math.nan if sp is None else sp[0 if p.quantity == "heating_setpoint" else 1]
                 values[name] = v + _K if math.isfinite(v) else math.nan
+                kelvin[name] = v
             values[name[:-2] + "_activate"] = 1.0 if name in self._overrides else 0.0
+        self._celsius = kelvin
         if store:
             self._record(values)
             tr = self._trace
@@ -253,7 +280,7 @@ class Emulator:
         m = self.plant.reset()
         self._t_zone = float(m.t_zone)
         self.thermostat = self._make_thermostat()
-        self._overrides = {}
+        self._overrides, self._override_c, self._celsius = {}, {}, {}
         self.t = t0
         self._history, self._trace, self._ratios, self._tic = {}, {}, [], None
         while self.t < start - 1e-9:
@@ -266,9 +293,13 @@ class Emulator:
         for name, p in self.measurements.items():
             if p.quantity == "zone_air_temperature":
                 values[name] = self._t_zone + _K
+                self._celsius[name] = self._t_zone
             elif name not in values:
                 values[name] = (0.0 if p.quantity == "actuator_power"
                                 else self._quantity_now(p, k))
+                c = self._celsius_now(p, k)
+                if c is not None:
+                    self._celsius[name] = c
         for name in self.inputs:
             values.setdefault(name, math.nan)
             values.setdefault(name[:-2] + "_activate", 0.0)
@@ -291,6 +322,7 @@ class Emulator:
         if not isinstance(body, dict):
             return 400, "Unexpected input: expected a JSON object of input values.", None
         overrides: dict[str, float] = {}
+        override_c: dict[str, float] = {}
         warnings: list[str] = []
         for key, value in body.items():
             base = key[:-9] + "_u" if key.endswith("_activate") else key
@@ -319,6 +351,8 @@ class Emulator:
                                 f"clipped to {clipped:g}")
                 v = clipped
             overrides[key] = v
+            if p.unit == "K":  # degC exactly as the client meant it (boptest_wire)
+                override_c[key] = celsius(value) if v == float(value) else v - _K
         err = self._ensure()
         if err is not None:
             return err
@@ -326,7 +360,7 @@ class Emulator:
             return 200, "End of test case scenario time period reached.", {}
         if self._tic is not None:
             self._ratios.append((now - self._tic) / self.step_s)
-        self._overrides = overrides
+        self._overrides, self._override_c = overrides, override_c
         final = min(self.t + self.step_s, self.end_time, self.year_end)
         while self.t < final - 1e-9:
             self._substep(store=True)
