@@ -94,7 +94,7 @@ def _warm_up(pl: Any, m: Any, setup: ControllerSetup, *, start: pd.Timestamp, n:
     for i in range(n):
         u = np.asarray(rbc.step(time=fc.index[i], t_zone=float(m.t_zone)), dtype=float)
         m = pl.step(q_hvac=float(gain @ u), q_int=float(q_int[i]) if actuated_gains else None,
-                    command=Command(u=tuple(float(x) for x in u)))  # field plants (bacnet)
+                    command=Command(u=tuple(float(x) for x in u), baseline=True))  # field plants
     return m
 
 

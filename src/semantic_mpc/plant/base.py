@@ -62,13 +62,16 @@ class Command:
 
     ``u`` the actuator commands (share of nominal power, 0..1, in the setup's actuator order);
     ``t_set_heat`` / ``t_set_cool`` [degC] set-points for a plant whose local thermostat tracks
-    them (``setpoint`` command mode), None in ``power`` mode. Plants that emulate the zone from
-    heat alone (EnergyPlus, RC, FMU) ignore it and use ``q_hvac``.
+    them (``setpoint`` command mode), None in ``power`` mode. ``baseline`` True marks the
+    loop's warm-up under the ``rbc-setback`` baseline: a plant with an embedded baseline of its
+    own (a BOPTEST case) lets that one control instead, and a field plant writes ``u``. Plants
+    that emulate the zone from heat alone (EnergyPlus, RC, FMU) ignore it and use ``q_hvac``.
     """
 
     u: tuple[float, ...] = ()
     t_set_heat: float | None = None
     t_set_cool: float | None = None
+    baseline: bool = False
 
 
 def check_period(*, start: Any, end: Any, dt: Any) -> tuple[pd.Timestamp, pd.Timestamp, float, int]:

@@ -6,7 +6,7 @@ scenario, initialises at the plant's start (``PUT /initialize``) and sets the co
 actuator shares (``power`` mode) and/or the set-points (``setpoint`` mode) on the inputs the
 graph names for them (:class:`~semantic_mpc.integration.boptest.BoptestRoles`), each with its
 ``_activate`` flag; a step without a command leaves the case's embedded baseline in control
-(the loop's warm-up). A command with set-points (``setpoint`` mode) writes only the
+(the loop's warm-up, whose commands say ``baseline``). A command with set-points (``setpoint`` mode) writes only the
 set-points, for the case's thermostat to track; otherwise the shares are written. At the
 first commanded step after baseline steps, the test is
 re-initialised there with those steps as BOPTEST's warm-up, so that the server's KPIs cover the
@@ -165,6 +165,9 @@ class BoptestPlant(Plant):
 
     def _step_command(self, q_hvac: float, q_int: float | None,
                       command: Command) -> Measurement:
+        if command.baseline and not self._commanded:
+            # the loop's warm-up: the case's own embedded baseline controls (not in /kpi)
+            return self._step(q_hvac, q_int)
         if not self._commanded and self._baseline_steps:
             # restart with the baseline steps as BOPTEST's warm-up (same state, fresh KPIs)
             now = self._seconds(self._time_after(self._k or 0))

@@ -97,6 +97,8 @@ class Emulator:
         self._t_zone = math.nan
         self.t = 0.0
         self.end_time = math.inf
+        self._origin: float | None = None  # the simulation's first time (initialize's t0)
+        self._baseline_only = False  # no override since _origin (the state is the baseline's)
         self._overrides: dict[str, float] = {}
         self._override_c: dict[str, float] = {}  # set-point overrides in degC (exact)
         self._celsius: dict[str, float] = {}  # the state's kelvin points, in degC
@@ -272,19 +274,26 @@ class Emulator:
         warm = min(float(warmup_period), start)
         warm = math.floor(warm / self.dt) * self.dt
         t0 = start - warm
-        if self.plant is not None:
-            self.plant.close()
-        self.plant = EnergyPlusPlant(
-            _building(self.bundle), weather=self.bundle.weather, start=self._utc(t0),
-            end=self._utc(self.year_end), dt=self.dt, internal_gains="actuated")
-        m = self.plant.reset()
-        self._t_zone = float(m.t_zone)
-        self.thermostat = self._make_thermostat()
-        self._overrides, self._override_c, self._celsius = {}, {}, {}
-        self.t = t0
-        self._history, self._trace, self._ratios, self._tic = {}, {}, [], None
-        while self.t < start - 1e-9:
-            self._substep(store=False)
+        if (self.plant is not None and self._baseline_only and self._origin == t0
+                and abs(self.t - start) < 1e-9):
+            # the test ran from t0 to start under the embedded baseline alone: a replay from
+            # t0 (deterministic) would reach this very state; keep it, start fresh KPIs
+            self._history, self._trace, self._ratios, self._tic = {}, {}, [], None
+        else:
+            if self.plant is not None:
+                self.plant.close()
+            self.plant = EnergyPlusPlant(
+                _building(self.bundle), weather=self.bundle.weather, start=self._utc(t0),
+                end=self._utc(self.year_end), dt=self.dt, internal_gains="actuated")
+            m = self.plant.reset()
+            self._t_zone = float(m.t_zone)
+            self.thermostat = self._make_thermostat()
+            self._overrides, self._override_c, self._celsius = {}, {}, {}
+            self.t = t0
+            self._history, self._trace, self._ratios, self._tic = {}, {}, [], None
+            while self.t < start - 1e-9:
+                self._substep(store=False)
+        self._origin, self._baseline_only = t0, True
         self.t = start
         self.end_time = end_time
         # the state at the start: measurements, and the inputs the baseline would apply
@@ -361,6 +370,8 @@ class Emulator:
         if self._tic is not None:
             self._ratios.append((now - self._tic) / self.step_s)
         self._overrides, self._override_c = overrides, override_c
+        if overrides:
+            self._baseline_only = False
         final = min(self.t + self.step_s, self.end_time, self.year_end)
         while self.t < final - 1e-9:
             self._substep(store=True)
