@@ -143,7 +143,9 @@ def test_plant_against_our_server(server, case600) -> None:
         assert pl.testid is not None and 10 < m0.t_zone < 40
         assert m0.extras["boptest_time"] == 182 * 86400
         m = pl.step(q_hvac=0.0)  # no command: the embedded baseline (warm-up)
-        m = pl.step(q_hvac=0.0)
+        # the loop's warm-up command: the case's own baseline controls, not the command
+        m = pl.step(q_hvac=0.0, command=Command(u=(0.0, 0.0, 0.0, 1.0), baseline=True))
+        assert m.extras["u_3"] == 0.0  # no radiator on a July night
         assert m.time == start + pd.Timedelta(minutes=10)
         # power mode: full cooling for 1 h lowers the zone temperature
         t_before = m.t_zone
@@ -190,3 +192,47 @@ def test_experiment_over_http_both_command_modes(server, tmp_path: Path, mode: s
     assert server_kpis["ener_tot"] == pytest.approx(run.kpis.energy_kwh_m2, rel=1e-9)
     assert server_kpis["tdis_tot"] == pytest.approx(run.kpis.tdis_kh, rel=1e-9, abs=1e-12)
     assert run.kpis.energy_kwh > 0  # a July afternoon in Denver needs cooling
+
+
+@pytest.mark.energyplus
+def test_http_measurements_are_the_in_process_plants_to_the_bit(server, case600) -> None:
+    """The same commands through our server and on the EnergyPlus plant in process give the
+    same zone temperatures, bit for bit: kelvin crosses the wire exactly (boptest_wire), where
+    ``(t + 273.15) - 273.15`` would differ in the last bits and a sensitive closed loop would
+    amplify that (issue 13's July run)."""
+    import json
+    import urllib.request
+
+    from semantic_mpc.buildings import bestest_case
+    from semantic_mpc.plant.base import Command
+    from semantic_mpc.plant.energyplus import EnergyPlusPlant
+    from semantic_mpc.plant.registry import PlantContext, make_plant
+    from semantic_mpc.plant.weather import pyenergyplus_weather
+
+    url, setup = case600
+    start = pd.Timestamp("2018-07-03T07:00:00Z")  # midnight local standard time
+    end = start + pd.Timedelta(hours=1)
+    gain = [a.efficiency * a.q_max for a in setup.actuators]
+    u_seq = [(1.0, 0.0, 0.0, 0.0), (0.3, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.7),
+             (0.0, 0.25, 0.5, 0.0)] * 3
+    bop = make_plant("boptest", {"url": server, "testcase": "bestest600"}, start=start,
+                     end=end, dt=300.0, context=PlantContext(setup=setup, extra={"graph": url}))
+    local = EnergyPlusPlant(bestest_case("600", site="denver"),
+                            weather=pyenergyplus_weather("denver"), start=start, end=end,
+                            dt=300.0, internal_gains="actuated")
+    with bop as pb, local as pl:
+        mb, ml = pb.reset(), pl.reset()
+        req = urllib.request.Request(
+            f"{server}/forecast/{pb.testid}", method="PUT",
+            data=json.dumps({"point_names": ["InternalGainsCon[1]"], "horizon": 3600,
+                             "interval": 300}).encode(), headers={"Content-Type":
+                                                                  "application/json"})
+        with urllib.request.urlopen(req, timeout=60) as r:
+            q_int = json.loads(r.read())["payload"]["InternalGainsCon[1]"]
+        temps_b, temps_l = [mb.t_zone], [ml.t_zone]
+        for k, u in enumerate(u_seq):
+            q = sum(g * x for g, x in zip(gain, u, strict=True))
+            temps_b.append(pb.step(q_hvac=q, command=Command(u=u)).t_zone)
+            temps_l.append(pl.step(q_hvac=q, q_int=q_int[k]).t_zone)
+    assert temps_b == temps_l  # exact equality, every step
+    assert len(set(temps_b)) > 10  # the commands moved the zone

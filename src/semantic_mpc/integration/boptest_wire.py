@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import secrets
 from decimal import Context, Decimal
 from typing import Any
 
@@ -32,8 +33,11 @@ KELVIN_OFFSET = 273.15
 _K = Decimal("273.15")
 #: wide enough that the sum of 273.15 and any double's repr is exact
 _EXACT = Context(prec=800)
-_MARK = "\x00K"
-_MARKED = re.compile(r'"\\u0000K([^"]*)"')
+#: the placeholder of a kelvin value in json.dumps' text (a per-process nonce: no string in a
+#: payload, e.g. an echoed client argument, can fake one)
+_NONCE = secrets.token_hex(8)
+_MARK = f"\x00K{_NONCE}:"
+_MARKED = re.compile(rf'"\\u0000K{_NONCE}:(-?[0-9][0-9.E+-]*)"')
 
 
 def kelvin_text(t_celsius: float) -> str:
@@ -92,7 +96,7 @@ def dumps(obj: Any) -> str:
     """Compact JSON of ``obj`` (no NaN: ValueError), :class:`Kelvin` as exact decimals."""
     text = json.dumps(obj, default=_default, allow_nan=False, ensure_ascii=False,
                       separators=(",", ":"))
-    if "\\u0000K" in text:
+    if _NONCE in text:
         text = _MARKED.sub(r"\1", text)
     return text
 

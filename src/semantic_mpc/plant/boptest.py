@@ -19,8 +19,11 @@ Time: BOPTEST's seconds from midnight, 1 January of ``year`` in local standard t
 
 from __future__ import annotations
 
+import http.client
 import math
+import select
 from typing import Any
+from urllib.parse import urlsplit
 
 import pandas as pd
 
@@ -30,7 +33,46 @@ from semantic_mpc.plant.base import Command, Measurement, Plant, check_period
 
 __all__ = ["BoptestPlant", "boptest_plant", "parse_boptest_options"]
 
-_JSON_HEADERS = {"content-type": "application/json"}
+_JSON_HEADERS = {"Content-Type": "application/json", "Accept": "application/json"}
+
+
+class _Connection:
+    """One keep-alive HTTP/1.1 connection to the server (stdlib ``http.client``: on this
+    machine ~0.7-1.5 ms less per request than httpx, which matters at one request per step).
+    A connection the server closed while idle is reopened before the next request, so that a
+    request is never sent twice."""
+
+    def __init__(self, url: str, timeout: float) -> None:
+        parts = urlsplit(url)
+        self._cls = (http.client.HTTPSConnection if parts.scheme == "https"
+                     else http.client.HTTPConnection)
+        self._host, self._port = parts.hostname or "", parts.port
+        self._base = parts.path.rstrip("/")
+        self._timeout = timeout
+        self._conn: http.client.HTTPConnection | None = None
+
+    def request(self, method: str, path: str, body: bytes | None) -> tuple[int, bytes]:
+        conn = self._conn
+        if conn is not None and conn.sock is not None and \
+                select.select([conn.sock], [], [], 0)[0]:
+            conn.close()  # readable while idle: the server closed it (keep-alive timeout)
+        if conn is None:
+            conn = self._conn = self._cls(self._host, self._port, timeout=self._timeout)
+        try:
+            conn.request(method, self._base + path, body=body, headers=_JSON_HEADERS)
+            r = conn.getresponse()
+            data = r.read()
+        except BaseException:
+            conn.close()
+            raise
+        if r.will_close:
+            conn.close()
+        return r.status, data
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
 
 
 class BoptestPlant(Plant):
@@ -47,8 +89,8 @@ class BoptestPlant(Plant):
     def __init__(self, *, url: str, testcase: str, roles: Any, start: Any, end: Any,
                  dt: float, utc_offset: float, year: int | None = None,
                  electricity_price: str | None = None,
-                 measurements: dict[str, str] | None = None, timeout: float = 300.0,
-                 client: Any = None) -> None:
+                 measurements: dict[str, str] | None = None, timeout: float = 300.0
+                 ) -> None:
         super().__init__()
         self.start, self.end, self.dt, self.n_steps = check_period(start=start, end=end, dt=dt)
         if not isinstance(url, str) or not url.startswith(("http://", "https://")):
@@ -64,37 +106,35 @@ class BoptestPlant(Plant):
         self.electricity_price = electricity_price
         self.measurement_points = dict(measurements or {})
         self.timeout = float(timeout)
-        self._client = client
-        self._own_client = client is None
+        self._client: _Connection | None = None
         self.testid: str | None = None
         self.boptest_kpis: dict[str, Any] | None = None
         self._baseline_steps = 0
         self._commanded = False
 
     # -- HTTP ------------------------------------------------------------------------------
-    def _http(self) -> Any:
+    def _http(self) -> _Connection:
         if self._client is None:
-            import httpx
-
-            self._client = httpx.Client(timeout=self.timeout)
+            self._client = _Connection(self.url, self.timeout)
         return self._client
 
     def _call(self, method: str, path: str, body: Any = None) -> Any:
         # kelvin values go both ways as exact decimals (integration.boptest_wire): the
         # degC double we send or read is the one the other side meant
         try:
-            r = self._http().request(method, self.url + path,
-                                     content=None if body is None else dumps(body),
-                                     headers=_JSON_HEADERS)
-        except Exception as exc:  # noqa: BLE001 - httpx errors, one message
-            raise PlantError(f"BOPTEST {method} {self.url}{path}: {exc}") from exc
+            status, content = self._http().request(
+                method, path, None if body is None else dumps(body).encode("utf-8"))
+        except (OSError, http.client.HTTPException) as exc:
+            raise PlantError(f"BOPTEST {method} {self.url}{path}: "
+                             f"{type(exc).__name__}: {exc}") from exc
         try:
-            doc = loads(r.content)
+            doc = loads(content)
         except ValueError:
             doc = None
-        if r.status_code != 200:
-            msg = doc.get("message") if isinstance(doc, dict) else r.text[:300]
-            raise PlantError(f"BOPTEST {method} {path}: HTTP {r.status_code}: {msg}")
+        if status != 200:
+            msg = (doc.get("message") if isinstance(doc, dict)
+                   else content[:300].decode("utf-8", "replace"))
+            raise PlantError(f"BOPTEST {method} {path}: HTTP {status}: {msg}")
         if isinstance(doc, dict) and "payload" in doc:
             return doc["payload"]
         return doc
@@ -201,7 +241,7 @@ class BoptestPlant(Plant):
                 finally:
                     self._call("PUT", f"/stop/{self.testid}")
         finally:
-            if self._own_client and self._client is not None:
+            if self._client is not None:
                 self._client.close()
 
 
