@@ -113,3 +113,38 @@ def test_tariff_errors() -> None:
         tariff_prices({"periods": [{"start_hour": 0, "end_hour": 1, "price": 1}]}, idx)
     with pytest.raises(ForecastError, match=r"tariff.timezone: unknown time zone 'Mars/Base'"):
         tariff_prices({"default": 1.0, "timezone": "Mars/Base"}, idx)
+
+
+# -- BOPTEST's price scenarios (time: seconds from 1 January, local standard time) ------------
+def test_boptest_dynamic_prices_on_the_case_clock(shared_data) -> None:
+    from semantic_mpc.forecast.price import is_boptest_price_csv, read_boptest_price_csv
+    from semantic_mpc.services.boptest.scenarios import read_prices
+
+    path = shared_data / "boptest_bestest_air" / "electricity_prices_dynamic.csv"
+    assert is_boptest_price_csv(path)
+    hp = read_boptest_price_csv(path, year=2018, utc_offset_h=-7.0)
+    s = hp.series()
+    assert s.index[0] == pd.Timestamp("2018-01-01T07:00:00Z")  # midnight, Denver standard
+    # the same values as the server's reading of the file, on every 5-min step of July
+    grid = np.arange(181 * 86400, 212 * 86400, 300.0)
+    utc = pd.Timestamp("2018-01-01T07:00:00Z") + pd.to_timedelta(grid, unit="s")
+    ours = s.reindex(utc.floor("h")).to_numpy()
+    assert np.array_equal(ours, read_prices(path, grid))
+    # an on-peak weekday afternoon of the file: 14:00-18:00 standard time
+    assert s[pd.Timestamp("2018-07-03T21:00:00Z")] == 0.13814  # 14:00 MST, file day 183
+
+
+@pytest.mark.parametrize(("rows", "match"), [
+    ("time,PriceElectricPowerDynamic\n0,0.1\n900,0.2\n", "line 3.*within an hour"),
+    ("time,PriceElectricPowerDynamic\n0,0.1\n0,0.2\n", "line 3.*does not increase"),
+    ("time,PriceElectricPowerDynamic\n0,0.1\n3600,x\n", "line 3.*numbers"),
+    ("time,PriceElectricPowerDynamic\n3600,0.1\n", "line 2.*expected 0"),
+])
+def test_boptest_price_errors_name_file_and_line(tmp_path, rows: str, match: str) -> None:
+    from semantic_mpc.errors import ForecastError
+    from semantic_mpc.forecast.price import read_boptest_price_csv
+
+    p = tmp_path / "prices.csv"
+    p.write_text(rows)
+    with pytest.raises(ForecastError, match=rf"prices\.csv: {match}"):
+        read_boptest_price_csv(p, year=2018, utc_offset_h=-7.0)

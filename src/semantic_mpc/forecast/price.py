@@ -8,6 +8,8 @@
   layout of a Modelica ``CombiTimeTable`` — first column the time [s] since the start of the
   year (UTC), second column the price. The unit is EUR/MWh unless stated (``unit=``). The
   paper's files are not public; this layout is our assumption, documented in docs/forecast.md.
+- BOPTEST's price scenario CSV (``time,PriceElectricPower...``; BOPTEST's test case clock:
+  seconds from 1 January in local standard time), see :func:`read_boptest_price_csv`.
 - Time-of-use tariff (``ControllerSetup.tariff``): periods in *local civil* time of the
   tariff's time zone, see :func:`tariff_prices`.
 """
@@ -27,7 +29,8 @@ import pandas as pd
 from semantic_mpc.errors import ForecastError
 from semantic_mpc.forecast._grid import HOUR_NS, NS_PER_S, index_ns
 
-__all__ = ["HourlyPrices", "read_price_csv", "read_price_mat", "tariff_prices"]
+__all__ = ["HourlyPrices", "is_boptest_price_csv", "read_boptest_price_csv", "read_price_csv",
+           "read_price_mat", "tariff_prices"]
 
 log = logging.getLogger(__name__)
 
@@ -181,6 +184,84 @@ def read_price_mat(path: str | os.PathLike[str], *, year: int, variable: str | N
     t0 = pd.Timestamp(year=year, month=1, day=1, tz="UTC").value
     hours = t0 + np.round(m[:, 0] * NS_PER_S).astype(np.int64)
     hp = _regular(f"{p}:{variable}", hours, m[:, 1] * _UNITS[unit])
+    with _LOCK:
+        _CACHE[key] = hp
+    return hp
+
+
+def is_boptest_price_csv(path: str | os.PathLike[str]) -> bool:
+    """True when the CSV's header (after ``#`` comment lines) is BOPTEST's ``time,Price...``."""
+    try:
+        with Path(path).open(encoding="utf-8") as fh:
+            for line in fh:
+                if line.strip() and not line.startswith("#"):
+                    cols = [c.strip() for c in line.split(",")]
+                    return len(cols) >= 2 and cols[0] == "time" and cols[1].startswith("Price")
+    except (OSError, UnicodeDecodeError):
+        return False
+    return False
+
+
+def read_boptest_price_csv(path: str | os.PathLike[str], *, year: int,
+                           utc_offset_h: float) -> HourlyPrices:
+    """Read a BOPTEST price scenario (``electricity_prices_<scenario>.csv`` of a test case).
+
+    ``#`` comment lines, then the header ``time,PriceElectricPower<Scenario>`` and rows: the
+    time [s] from midnight, 1 January ``year`` in the case's local *standard* time (UTC
+    ``utc_offset_h``), and the price [currency/kWh] in force until the next row. Rows between
+    full hours (BOPTEST's 15-min rows of a time-of-use tariff) must not change the price
+    within the hour: the forecast grid is hourly. Errors name the file and the line.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ForecastError(f"{p}: price file not found")
+    key = _file_key(p, "boptest", year, float(utc_offset_h))
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    times: list[float] = []
+    values: list[float] = []
+    lines: list[int] = []
+    with p.open(encoding="utf-8") as fh:
+        header = None
+        for no, line in enumerate(fh, start=1):
+            if not line.strip() or line.startswith("#"):
+                continue
+            if header is None:
+                header = line
+                continue
+            cols = line.split(",")
+            try:
+                t, v = float(cols[0]), float(cols[1])
+            except (ValueError, IndexError):
+                raise ForecastError(f"{p}: line {no}: expected 'time,price' numbers, got "
+                                    f"{line.strip()!r}") from None
+            if not (np.isfinite(t) and np.isfinite(v)):
+                raise ForecastError(f"{p}: line {no}: not a finite number: {line.strip()!r}")
+            if times and t <= times[-1]:
+                raise ForecastError(f"{p}: line {no}: time {t:g} s does not increase")
+            times.append(t)
+            values.append(v)
+            lines.append(no)
+    if not times:
+        raise ForecastError(f"{p}: no price rows")
+    t_arr, v_arr = np.asarray(times), np.asarray(values)
+    if t_arr[0] != 0.0:
+        raise ForecastError(f"{p}: line {lines[0]}: the first row is at {t_arr[0]:g} s; "
+                            "expected 0 (midnight, 1 January)")
+    off_hour = np.flatnonzero(t_arr % 3600.0 != 0.0)
+    changed = off_hour[v_arr[off_hour] != v_arr[off_hour - 1]]
+    if changed.size:
+        i = int(changed[0])
+        raise ForecastError(f"{p}: line {lines[i]}: the price changes at {t_arr[i]:g} s, "
+                            "within an hour; expected prices constant over each hour")
+    hour_s = 3600.0 * np.arange(int(t_arr[-1] // 3600.0) + 1)
+    hourly = v_arr[np.searchsorted(t_arr, hour_s, side="right") - 1]
+    start = (pd.Timestamp(year=year, month=1, day=1, tz="UTC")
+             - pd.Timedelta(hours=float(utc_offset_h))).value
+    hp = HourlyPrices(source=f"{p} (BOPTEST time, UTC{float(utc_offset_h):+g} h, {year})",
+                      start_ns=int(start), values=hourly)
     with _LOCK:
         _CACHE[key] = hp
     return hp

@@ -111,11 +111,23 @@ def _setup_key(setup: Any, data_dir: object) -> tuple[Any, ...]:
 
 
 def _price_hourly(setup: Any, source: str, data_dir: object, year: int):
-    from semantic_mpc.forecast.price import read_price_csv, read_price_mat
+    from semantic_mpc.forecast.price import (
+        is_boptest_price_csv,
+        read_boptest_price_csv,
+        read_price_csv,
+        read_price_mat,
+    )
 
     p = _resolve(source, data_dir)  # type: ignore[arg-type]
     suffix = p.suffix.lower()
     if suffix == ".csv":
+        if is_boptest_price_csv(p):  # BOPTEST's clock: the zone's local standard time
+            from datetime import datetime, timedelta
+            from zoneinfo import ZoneInfo
+
+            jan = datetime(year, 1, 1, tzinfo=ZoneInfo(setup.timezone))
+            std = (jan.utcoffset() or timedelta(0)) - (jan.dst() or timedelta(0))
+            return read_boptest_price_csv(p, year=year, utc_offset_h=std.total_seconds() / 3600)
         return read_price_csv(p)
     if suffix == ".mat":
         return read_price_mat(p, year=year)
