@@ -7,11 +7,13 @@
    result is checked: every step advances the time by one step.
 2. The month run: ``examples/boptest.toml`` (the MPC over HTTP, BESTEST 600, July at 5-min
    steps) against the same server; checked: all steps done and the server's ``/kpi``
-   ``ener_tot`` equal to our energy per m² (the same trace).
+   ``ener_tot`` and ``cost_tot`` equal to our energy and cost per m² (the same trace, priced
+   with the same BOPTEST price file). The load average is reported beside the wall time.
 """
 
 from __future__ import annotations
 
+import os
 import socket
 import statistics
 import tempfile
@@ -77,7 +79,7 @@ def _overhead(url: str, n: int = 500) -> dict[str, Any]:
             "worker_p50_ms": statistics.median(worker) * 1e3,
             "overhead_p50_ms": statistics.median(over) * 1e3,
             "overhead_p95_ms": sorted(over)[int(0.95 * n)] * 1e3,
-            "target_overhead_p50_ms": 3.0}
+            "target_overhead_p50_ms": 3.0, "load_avg_1_5_15": list(os.getloadavg())}
 
 
 def _month(url: str, out: Path) -> dict[str, Any]:
@@ -90,6 +92,7 @@ def _month(url: str, out: Path) -> dict[str, Any]:
     exp = load_experiment(_EXPERIMENTS / "boptest.toml")
     exp = dataclasses.replace(exp, plant=dataclasses.replace(
         exp.plant, options={**exp.plant.options, "url": url}))
+    load0 = os.getloadavg()
     t0 = time.perf_counter()
     res = run_experiment(exp, out, report=False)
     wall = time.perf_counter() - t0
@@ -98,14 +101,16 @@ def _month(url: str, out: Path) -> dict[str, Any]:
         raise RuntimeError(f"bench boptest: the month run failed: {res.message}")
     doc = json.loads((out / "runs" / "mpc" / "kpis.json").read_text())
     server = doc.get("plant_kpis") or {}
-    ours = run.kpis.energy_kwh_m2
-    if abs(server.get("ener_tot", float("nan")) - ours) > 1e-9 * max(1.0, ours):
-        raise RuntimeError(f"bench boptest: /kpi ener_tot {server.get('ener_tot')} differs "
-                           f"from ours {ours}")
+    area = run.kpis.energy_kwh / run.kpis.energy_kwh_m2
+    for key, ours in (("ener_tot", run.kpis.energy_kwh_m2), ("cost_tot", run.kpis.cost_eur / area)):
+        theirs = server.get(key)
+        if theirs is None or abs(theirs - ours) > 1e-9 * max(1.0, abs(ours)):
+            raise RuntimeError(f"bench boptest: /kpi {key} {theirs} differs from ours {ours}")
     return {"steps": run.steps, "wall_s": wall, "loop_wall_s": run.wall_s,
             "plant_s": run.timing.get("plant_s"), "cost_eur": run.kpis.cost_eur,
             "tdis_kh": run.kpis.tdis_kh, "energy_kwh": run.kpis.energy_kwh,
-            "server_kpis": server, "target_wall_s": 60.0}
+            "server_kpis": server, "target_wall_s": 60.0,
+            "load_avg_1_5_15": {"before": list(load0), "after": list(os.getloadavg())}}
 
 
 def run() -> dict[str, Any]:
