@@ -52,28 +52,44 @@ def _serve(workdir: Path) -> tuple[Any, Any, str, threading.Thread]:
 
 
 def _overhead(url: str, n: int = 500) -> dict[str, Any]:
-    import httpx
+    import http.client
+    import json
+    from urllib.parse import urlsplit
 
-    with httpx.Client(base_url=url, timeout=120) as c:
-        tid = c.post("/testcases/bestest600/select", json={}).json()["testid"]
+    parts = urlsplit(url)
+    conn = http.client.HTTPConnection(parts.hostname or "", parts.port, timeout=120)
+    headers = {"Content-Type": "application/json"}
+
+    def call(method: str, path: str, body: Any) -> tuple[Any, Any]:
+        conn.request(method, path, body=json.dumps(body), headers=headers)
+        r = conn.getresponse()
+        return r, json.loads(r.read())
+
+    # (the stdlib client, as the boptest plant uses: the round trip is the server's, not a
+    # client library's)
+    try:
+        tid = call("POST", "/testcases/bestest600/select", {})[1]["testid"]
         t0 = 181 * 86400.0
-        c.put(f"/initialize/{tid}", json={"start_time": t0, "warmup_period": 0})
-        c.put(f"/step/{tid}", json={"step": 300})
+        call("PUT", f"/initialize/{tid}", {"start_time": t0, "warmup_period": 0})
+        call("PUT", f"/step/{tid}", {"step": 300})
         body = {k: 0.2 for k in ("hvac_oveCooCoi_u", "hvac_oveHeaCoi_u", "hvac_oveReaCoi_u",
                                  "hvac_oveRad_u")}
         body.update({k[:-2] + "_activate": 1 for k in list(body)})
         total, worker = [], []
         for i in range(n):
             a = time.perf_counter()
-            r = c.post(f"/advance/{tid}", json=body)
+            r, doc = call("POST", f"/advance/{tid}", body)
             total.append(time.perf_counter() - a)
-            y = r.json()["payload"]
-            if r.status_code != 200 or y["time"] != t0 + 300.0 * (i + 1):
-                raise RuntimeError(f"bench boptest: advance {i} answered {r.status_code} at "
+            y = doc["payload"]
+            if r.status != 200 or y["time"] != t0 + 300.0 * (i + 1):
+                raise RuntimeError(f"bench boptest: advance {i} answered {r.status} at "
                                    f"{y.get('time') if isinstance(y, dict) else y}")
-            dur = r.headers["server-timing"].split("dur=")[1]
+            dur = r.getheader("server-timing", "").split("dur=")[1]
             worker.append(float(dur) / 1000.0)
-        c.put(f"/stop/{tid}")
+        conn.request("PUT", f"/stop/{tid}")
+        conn.getresponse().read()
+    finally:
+        conn.close()
     over = [t - w for t, w in zip(total, worker, strict=True)]
     return {"advances": n, "round_trip_p50_ms": statistics.median(total) * 1e3,
             "worker_p50_ms": statistics.median(worker) * 1e3,
