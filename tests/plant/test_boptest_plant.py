@@ -25,13 +25,16 @@ def _experiment(plant: dict) -> dict:
     return data
 
 
-def test_example_parses_to_a_boptest_plant() -> None:
+def test_example_parses_to_a_boptest_plant(shared_data: Path) -> None:
     from semantic_mpc.loop.experiment import load_experiment
 
-    exp = load_experiment(EXAMPLE)
+    exp = load_experiment(EXAMPLE, shared=shared_data.parent)
     assert exp.plant.kind == "boptest"
     assert exp.plant.options == {"url": "http://127.0.0.1:8000", "testcase": "bestest600",
                                  "electricity_price": "dynamic"}
+    # the price the case charges: BOPTEST's file of the same scenario
+    assert exp.forecasts["price"] == str(shared_data / "boptest_bestest_air"
+                                         / "electricity_prices_dynamic.csv")
 
 
 @pytest.mark.parametrize(("plant", "key"), [
@@ -167,7 +170,8 @@ def test_plant_against_our_server(server, case600) -> None:
 
 @pytest.mark.energyplus
 @pytest.mark.parametrize("mode", ["power", "setpoint"])
-def test_experiment_over_http_both_command_modes(server, tmp_path: Path, mode: str) -> None:
+def test_experiment_over_http_both_command_modes(server, tmp_path: Path, mode: str,
+                                                 shared_data: Path) -> None:
     """The loop's MPC over HTTP (4 h after 1 h of warm-up): our KPIs and the server's /kpi
     describe the same steps (the loop costs the shares the case applied)."""
     import dataclasses
@@ -181,7 +185,8 @@ def test_experiment_over_http_both_command_modes(server, tmp_path: Path, mode: s
                           warmup_h=1)
     data["plant"]["url"] = server
     data["controllers"] = {"mpc": {"command_mode": mode}}
-    exp = parse_experiment(data, source=str(EXAMPLE), base=EXAMPLE.parent)
+    exp = parse_experiment(data, source=str(EXAMPLE), base=EXAMPLE.parent,
+                           shared=shared_data.parent)
     exp = dataclasses.replace(exp, path=EXAMPLE)
     res = run_experiment(exp, tmp_path / "out", report=False)
     assert res.success, res.message
@@ -191,6 +196,9 @@ def test_experiment_over_http_both_command_modes(server, tmp_path: Path, mode: s
     server_kpis = doc["plant_kpis"]
     assert server_kpis["ener_tot"] == pytest.approx(run.kpis.energy_kwh_m2, rel=1e-9)
     assert server_kpis["tdis_tot"] == pytest.approx(run.kpis.tdis_kh, rel=1e-9, abs=1e-12)
+    # both price the trace with BOPTEST's dynamic file on the case's clock
+    area = run.kpis.energy_kwh / run.kpis.energy_kwh_m2
+    assert server_kpis["cost_tot"] * area == pytest.approx(run.kpis.cost_eur, rel=1e-9)
     assert run.kpis.energy_kwh > 0  # a July afternoon in Denver needs cooling
 
 
