@@ -315,7 +315,8 @@ def test_openapi_contract(server, test_id, shared_data: Path) -> None:
         def check(case) -> None:
             fresh = None
             if case.path.startswith("/stop"):  # stop a test of its own, not the shared one
-                fresh = httpx.post(f"{url}/testcases/bestest600/select", json={}).json()
+                fresh = httpx.post(f"{url}/testcases/bestest600/select", json={},
+                                   timeout=120).json()
                 case.path_parameters["testid"] = fresh["testid"]
             elif "testid" in case.path_parameters:
                 case.path_parameters["testid"] = test_id
@@ -326,7 +327,7 @@ def test_openapi_contract(server, test_id, shared_data: Path) -> None:
                                                      response_schema_conformance,
                                                      content_type_conformance))
             if case.path.endswith("/select") and response.status_code == 200:
-                httpx.put(f"{url}/stop/{response.json()['testid']}")
+                httpx.put(f"{url}/stop/{response.json()['testid']}", timeout=120)
 
         check()
     assert n_ops == 18  # every operation of the document

@@ -161,15 +161,19 @@ class TestManager:
         test.state, test.message = "Failed", why
         self._release(test)
 
-    def _release(self, test: _Test) -> None:
+    def _release(self, test: _Test, *, starting: bool = False) -> None:
+        """End the test's worker: a clean stop, or (``starting``: it is still loading the case
+        and reads no request before it is ready) at once."""
         proc, conn = test.proc, test.conn
         test.proc = test.conn = None
-        if conn is not None:
+        if conn is not None and not starting:
             try:
                 conn.send(("stop", None))
             except (OSError, ValueError):
                 pass
         if proc is not None:
+            if starting:
+                proc.terminate()
             proc.join(timeout=10.0)
             if proc.is_alive():
                 proc.kill()
@@ -186,8 +190,9 @@ class TestManager:
             return False
         with test.lock:
             if test.state in ("Queued", "Starting", "Running"):
+                starting = test.state == "Starting" and not self._wait_ready(test, timeout=0.0)
                 test.state = "Stopped"
-                self._release(test)
+                self._release(test, starting=starting)
         with self._lock:
             self._tests.pop(testid, None)
         return True
