@@ -35,6 +35,12 @@ def test_example_parses_to_a_boptest_plant(shared_data: Path) -> None:
     # the price the case charges: BOPTEST's file of the same scenario
     assert exp.forecasts["price"] == str(shared_data / "boptest_bestest_air"
                                          / "electricity_prices_dynamic.csv")
+    # its in-process twin differs in the plant only
+    twin = load_experiment(REPO / "examples" / "boptest-inprocess.toml",
+                           shared=shared_data.parent)
+    assert twin.plant.kind == "energyplus"
+    assert (twin.period, twin.forecasts, twin.controllers, twin.building) == (
+        exp.period, exp.forecasts, exp.controllers, exp.building)
 
 
 @pytest.mark.parametrize(("plant", "key"), [
