@@ -335,28 +335,28 @@ def test_openapi_contract(server, test_id, shared_data: Path) -> None:
 
 def test_reinitialize_after_baseline_steps_is_a_replay(server) -> None:
     """``initialize`` at the time a test reached under its baseline alone, with those steps as
-    warm-up, keeps the state (no replay): the same answers, to the bit, as a fresh test
-    initialised the same way; then the same override gives the same next state."""
+    warm-up, keeps the state (no replay): the same answers, to the bit, as the replay that the
+    same ``initialize`` runs once an override has acted; then the same override gives the same
+    next state."""
     url, _ = server
     t0, warm = JULY_1 + 14 * 3600.0, 6 * 300.0
     cool = {"hvac_oveCooCoi_u": 0.6, "hvac_oveCooCoi_activate": 1}
     answers = []
     with httpx.Client(base_url=url, timeout=120) as c:
-        for shortcut in (True, False):
-            tid = c.post("/testcases/bestest600/select", json={}).json()["testid"]
-            try:
-                c.put(f"/step/{tid}", json={"step": 300})
-                if shortcut:  # the boptest plant's warm-up: baseline steps, then initialize
-                    c.put(f"/initialize/{tid}", json={"start_time": t0 - warm,
-                                                      "warmup_period": 0})
-                    for _ in range(6):
-                        c.post(f"/advance/{tid}", json={})
+        tid = c.post("/testcases/bestest600/select", json={}).json()["testid"]
+        try:
+            c.put(f"/step/{tid}", json={"step": 300})
+            # the boptest plant's warm-up: baseline steps, then initialize over them
+            c.put(f"/initialize/{tid}", json={"start_time": t0 - warm, "warmup_period": 0})
+            for _ in range(6):
+                c.post(f"/advance/{tid}", json={})
+            for _ in range(2):  # kept state, then (after the override) a replay from t0 - warm
                 y0 = c.put(f"/initialize/{tid}", json={"start_time": t0,
                                                        "warmup_period": warm}).content
                 y1 = c.post(f"/advance/{tid}", json=cool).content
                 kpi = c.get(f"/kpi/{tid}").json()["payload"]
                 answers.append((y0, y1, kpi["ener_tot"]))
-            finally:
-                c.put(f"/stop/{tid}")
+        finally:
+            c.put(f"/stop/{tid}")
     assert answers[0] == answers[1]
     assert b"zon_reaTRooAir_y" in answers[0][0] and answers[0][2] > 0  # one step counted
