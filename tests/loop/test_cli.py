@@ -51,8 +51,10 @@ def test_run_json_has_exactly_the_documented_keys(shared: Path, tmp_path: Path):
     r = _cli("run", "--config", str(cfg), "--out", str(tmp_path / "out"), "--json")
     assert r.returncode == 0, r.stderr[-2000:]
     doc = json.loads(r.stdout)
-    assert set(doc) == {"controllers", "cost_vs_rbc_setback", "tdis_vs_rbc_paper", "si_share",
+    assert set(doc) == {"controllers", "cost_vs_rbc_tuned", "tdis_occupied_vs_rbc_tuned_kh",
+                        "cost_vs_rbc_setback", "tdis_vs_rbc_paper", "si_share",
                         "cost_diff_vs_every_step", "oracle_share", "wall_s"}
+    assert doc["cost_vs_rbc_tuned"] is None  # no rbc-tuned in this run
     assert doc["oracle_share"] is None  # no mpc-oracle in this run
     assert set(doc["controllers"]) == {"mpc", "rbc-setback", "rbc-paper"}
     for k in doc["controllers"].values():

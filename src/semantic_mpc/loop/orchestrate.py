@@ -173,6 +173,8 @@ def comparison(kpis: dict[str, KPIs], *, oracle: tuple[str, str] | None = None
                ) -> dict[str, Any]:
     """The headline figures of the issue (NaN where a controller is missing).
 
+    ``cost_vs_rbc_tuned`` = 1 - cost(mpc)/cost(rbc-tuned) (the headline baseline) and
+    ``tdis_occupied_vs_rbc_tuned_kh`` = the difference of their occupied discomfort [K h];
     ``cost_vs_rbc_setback`` = 1 - cost(mpc)/cost(rbc-setback); ``tdis_vs_rbc_paper`` =
     1 - tdis(mpc)/tdis(rbc-paper); ``si_share`` = SI runs of ``mpc`` over the steps after the
     first N_s; ``cost_diff_vs_every_step`` = cost(mpc)/cost(mpc-every-step) - 1;
@@ -191,6 +193,10 @@ def comparison(kpis: dict[str, KPIs], *, oracle: tuple[str, str] | None = None
         return getattr(kpis[a], key) / den if den else math.nan
 
     return {
+        "cost_vs_rbc_tuned": 1.0 - ratio("mpc", "rbc-tuned", "cost_eur"),
+        "tdis_occupied_vs_rbc_tuned_kh": (
+            kpis["mpc"].tdis_occupied_kh - kpis["rbc-tuned"].tdis_occupied_kh
+            if "mpc" in kpis and "rbc-tuned" in kpis else math.nan),
         "cost_vs_rbc_setback": 1.0 - ratio("mpc", "rbc-setback", "cost_eur"),
         "tdis_vs_rbc_paper": 1.0 - ratio("mpc", "rbc-paper", "tdis_kh"),
         "si_share": kpis["mpc"].si_share if "mpc" in kpis else math.nan,

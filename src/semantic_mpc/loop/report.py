@@ -235,6 +235,8 @@ def headline(kpis: dict[str, dict[str, Any]], *, currency: str = "EUR") -> str:
 
 #: summary key -> (readable name, "%" for a share shown in per cent)
 _SUMMARY_LABELS: dict[str, tuple[str, str]] = {
+    "cost_vs_rbc_tuned": ("cost saving of mpc against rbc-tuned", "%"),
+    "tdis_occupied_vs_rbc_tuned_kh": ("occupied discomfort of mpc over rbc-tuned", "K·h"),
     "cost_vs_rbc_setback": ("cost saving of mpc against rbc-setback", "%"),
     "tdis_vs_rbc_paper": ("discomfort reduction of mpc against rbc-paper", "%"),
     "si_share": ("identification share of mpc", "%"),
