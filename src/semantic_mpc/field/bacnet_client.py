@@ -28,6 +28,9 @@ log = logging.getLogger(__name__)
 DEFAULT_PRIORITY = 8
 
 T = TypeVar("T")
+#: a request's bacpypes3 state machine ends this long after our timeout (which fires first
+#: and raises FieldTimeout; the state machine's own timeout would be an abort reply)
+_SSM_GRACE_MS = 200
 
 
 class FieldIOError(PlantError):
@@ -72,6 +75,7 @@ class BACnetClient:
         self._wpm = True
         self._rpm_specs: dict[tuple[str, ...], Any] = {}
         self._address: Any = None
+        self._apdu_ms = 0  # the apduTimeout in force [ms]
         # the client's own event loop, run in the calling thread for each request (no thread
         # hand-off per request; not thread-safe: use one client per thread)
         self._loop = asyncio.new_event_loop()
@@ -94,6 +98,13 @@ class BACnetClient:
                 port = s.getsockname()[1]
         app = Application.from_args(_app_args(f"{host}:{port}", instance,
                                                f"semantic-mpc client {instance}"))
+        # bacpypes3 retransmits a confirmed request on its own (3 retries, 3 s apart) even
+        # after the caller gave up; its invoke ID is freed at once and, at ~100 requests/s,
+        # reused within seconds — a late answer to the abandoned request then completed the
+        # new one (an advance acknowledged that the device never took: the next step's
+        # advance was out of range). No retransmissions of its own (ours retry), and each
+        # request's state machine lives just past our timeout (set per request in _run).
+        app.device_object.numberOfApduRetries = 0
         await asyncio.sleep(0.01)  # let bacpypes3 bind its socket
         return app
 
@@ -101,6 +112,10 @@ class BACnetClient:
     def _run(self, coro: Coroutine[Any, Any, T], *, timeout: float | None = None,
              what: str = "request", identifier: str = "") -> T:
         t = self.timeout_s if timeout is None else timeout
+        ms = int(t * 1000) + _SSM_GRACE_MS
+        if self._app is not None and ms != self._apdu_ms:  # read by the request's state
+            self._app.device_object.apduTimeout = ms     # machine when it starts
+            self._apdu_ms = ms
         try:
             return self._loop.run_until_complete(asyncio.wait_for(coro, t))
         except TimeoutError:

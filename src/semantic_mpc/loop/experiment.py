@@ -100,6 +100,10 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
                           "move_penalty": 0.0}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
+    # the set-back RBC with its occupied set-points moved inward from the comfort band by the
+    # smallest margin that keeps occupied discomfort <= 0.5 K h, searched on the evaluated
+    # period by the experiment (semantic_mpc.loop.tuning): the baseline to quote savings against
+    "rbc-tuned": ("rbc", {"mode": "setback", "tune": True}),
     # the bound: the MPC on the plant's own model, state and disturbances (plant kind "rc";
     # semantic_mpc.control.oracle), no back-off
     "mpc-oracle": ("oracle", {}),

@@ -7,11 +7,13 @@
    result is checked: every step advances the time by one step.
 2. The month run: ``examples/boptest.toml`` (the MPC over HTTP, BESTEST 600, July at 5-min
    steps) against the same server; checked: all steps done and the server's ``/kpi``
-   ``ener_tot`` equal to our energy per m² (the same trace).
+   ``ener_tot`` and ``cost_tot`` equal to our energy and cost per m² (the same trace, priced
+   with the same BOPTEST price file). The load average is reported beside the wall time.
 """
 
 from __future__ import annotations
 
+import os
 import socket
 import statistics
 import tempfile
@@ -50,34 +52,50 @@ def _serve(workdir: Path) -> tuple[Any, Any, str, threading.Thread]:
 
 
 def _overhead(url: str, n: int = 500) -> dict[str, Any]:
-    import httpx
+    import http.client
+    import json
+    from urllib.parse import urlsplit
 
-    with httpx.Client(base_url=url, timeout=120) as c:
-        tid = c.post("/testcases/bestest600/select", json={}).json()["testid"]
+    parts = urlsplit(url)
+    conn = http.client.HTTPConnection(parts.hostname or "", parts.port, timeout=120)
+    headers = {"Content-Type": "application/json"}
+
+    def call(method: str, path: str, body: Any) -> tuple[Any, Any]:
+        conn.request(method, path, body=json.dumps(body), headers=headers)
+        r = conn.getresponse()
+        return r, json.loads(r.read())
+
+    # (the stdlib client, as the boptest plant uses: the round trip is the server's, not a
+    # client library's)
+    try:
+        tid = call("POST", "/testcases/bestest600/select", {})[1]["testid"]
         t0 = 181 * 86400.0
-        c.put(f"/initialize/{tid}", json={"start_time": t0, "warmup_period": 0})
-        c.put(f"/step/{tid}", json={"step": 300})
+        call("PUT", f"/initialize/{tid}", {"start_time": t0, "warmup_period": 0})
+        call("PUT", f"/step/{tid}", {"step": 300})
         body = {k: 0.2 for k in ("hvac_oveCooCoi_u", "hvac_oveHeaCoi_u", "hvac_oveReaCoi_u",
                                  "hvac_oveRad_u")}
         body.update({k[:-2] + "_activate": 1 for k in list(body)})
         total, worker = [], []
         for i in range(n):
             a = time.perf_counter()
-            r = c.post(f"/advance/{tid}", json=body)
+            r, doc = call("POST", f"/advance/{tid}", body)
             total.append(time.perf_counter() - a)
-            y = r.json()["payload"]
-            if r.status_code != 200 or y["time"] != t0 + 300.0 * (i + 1):
-                raise RuntimeError(f"bench boptest: advance {i} answered {r.status_code} at "
+            y = doc["payload"]
+            if r.status != 200 or y["time"] != t0 + 300.0 * (i + 1):
+                raise RuntimeError(f"bench boptest: advance {i} answered {r.status} at "
                                    f"{y.get('time') if isinstance(y, dict) else y}")
-            dur = r.headers["server-timing"].split("dur=")[1]
+            dur = r.getheader("server-timing", "").split("dur=")[1]
             worker.append(float(dur) / 1000.0)
-        c.put(f"/stop/{tid}")
+        conn.request("PUT", f"/stop/{tid}")
+        conn.getresponse().read()
+    finally:
+        conn.close()
     over = [t - w for t, w in zip(total, worker, strict=True)]
     return {"advances": n, "round_trip_p50_ms": statistics.median(total) * 1e3,
             "worker_p50_ms": statistics.median(worker) * 1e3,
             "overhead_p50_ms": statistics.median(over) * 1e3,
             "overhead_p95_ms": sorted(over)[int(0.95 * n)] * 1e3,
-            "target_overhead_p50_ms": 3.0}
+            "target_overhead_p50_ms": 3.0, "load_avg_1_5_15": list(os.getloadavg())}
 
 
 def _month(url: str, out: Path) -> dict[str, Any]:
@@ -90,6 +108,7 @@ def _month(url: str, out: Path) -> dict[str, Any]:
     exp = load_experiment(_EXPERIMENTS / "boptest.toml")
     exp = dataclasses.replace(exp, plant=dataclasses.replace(
         exp.plant, options={**exp.plant.options, "url": url}))
+    load0 = os.getloadavg()
     t0 = time.perf_counter()
     res = run_experiment(exp, out, report=False)
     wall = time.perf_counter() - t0
@@ -98,14 +117,16 @@ def _month(url: str, out: Path) -> dict[str, Any]:
         raise RuntimeError(f"bench boptest: the month run failed: {res.message}")
     doc = json.loads((out / "runs" / "mpc" / "kpis.json").read_text())
     server = doc.get("plant_kpis") or {}
-    ours = run.kpis.energy_kwh_m2
-    if abs(server.get("ener_tot", float("nan")) - ours) > 1e-9 * max(1.0, ours):
-        raise RuntimeError(f"bench boptest: /kpi ener_tot {server.get('ener_tot')} differs "
-                           f"from ours {ours}")
+    area = run.kpis.energy_kwh / run.kpis.energy_kwh_m2
+    for key, ours in (("ener_tot", run.kpis.energy_kwh_m2), ("cost_tot", run.kpis.cost_eur / area)):
+        theirs = server.get(key)
+        if theirs is None or abs(theirs - ours) > 1e-9 * max(1.0, abs(ours)):
+            raise RuntimeError(f"bench boptest: /kpi {key} {theirs} differs from ours {ours}")
     return {"steps": run.steps, "wall_s": wall, "loop_wall_s": run.wall_s,
             "plant_s": run.timing.get("plant_s"), "cost_eur": run.kpis.cost_eur,
             "tdis_kh": run.kpis.tdis_kh, "energy_kwh": run.kpis.energy_kwh,
-            "server_kpis": server, "target_wall_s": 60.0}
+            "server_kpis": server, "target_wall_s": 60.0,
+            "load_avg_1_5_15": {"before": list(load0), "after": list(os.getloadavg())}}
 
 
 def run() -> dict[str, Any]:
