@@ -44,27 +44,30 @@ def _expected_checks(case: dict, row: dict, base: dict) -> dict[str, bool]:
 @pytest.mark.shared
 @pytest.mark.slow
 def test_evaluate_json_and_the_checks_agree_with_the_numbers(shared: Path, tmp_path: Path):
-    """Case 900 (heavyweight, the 600 spec on its zone), one day, mpc against the baseline."""
+    """Case 900 (heavyweight, the 600 spec on its zone), one day, mpc against a baseline given
+    on the command line (rbc-setback: no margin search, so the test stays short)."""
+    base_name = "rbc-setback"
     r = _cli("evaluate", "--shared", str(shared), "--out", str(tmp_path / "ev"),
-             "--cases", "denver-jul-900", "--days", "1", "--controllers", "mpc", "--json")
+             "--cases", "denver-jul-900", "--days", "1", "--controllers", "mpc",
+             "--baseline", base_name, "--json")
     assert r.returncode == 0, r.stderr[-2000:]
     doc = json.loads(r.stdout)
-    assert doc["baseline"] == BASELINE and doc["days"] == 1
+    assert doc["baseline"] == base_name and doc["days"] == 1
     assert set(doc["cases"]) == {"denver-jul-900"}
     case = doc["cases"]["denver-jul-900"]
     assert case["sample"] == "out" and case["currency"] == "USD"
     assert case["start"] == "2018-07-01T06:00:00+00:00"
     assert case["end"] == "2018-07-02T06:00:00+00:00"
-    assert set(case["controllers"]) == {"mpc", BASELINE}
+    assert set(case["controllers"]) == {"mpc", base_name}
     for k in case["controllers"].values():
         assert k["steps"] == 288
         for key in ("cost", "energy_kwh", "tdis_occupied_kh", "max_violation_k", "si_share"):
             assert isinstance(k[key], int | float) and math.isfinite(k[key]), key
         assert k["energy_kwh"] > 0
-    mpc, base = case["controllers"]["mpc"], case["controllers"][BASELINE]
+    mpc, base = case["controllers"]["mpc"], case["controllers"][base_name]
     # the table's rows: the numbers and the verdict follow from the KPIs
     rows = {r["controller"]: r for r in doc["table"]}
-    assert set(rows) == {"mpc", BASELINE}
+    assert set(rows) == {"mpc", base_name}
     row = rows["mpc"]
     assert row["cost_vs_baseline"] == pytest.approx((mpc["cost"] - base["cost"])
                                                     / abs(base["cost"]))
@@ -76,7 +79,7 @@ def test_evaluate_json_and_the_checks_agree_with_the_numbers(shared: Path, tmp_p
     assert row["pass"] == all(got.values())
     assert case["acceptance"] == {"controller": "mpc", "pass": row["pass"],
                                   "checks": row["checks"]}
-    assert rows[BASELINE]["pass"] is None and rows[BASELINE]["checks"] == {}
+    assert rows[base_name]["pass"] is None and rows[base_name]["checks"] == {}
     s = doc["summary"]["mpc"]
     assert s["out_of_sample_cases"] == 1
     assert s["out_of_sample_passed"] == int(row["pass"])
@@ -114,6 +117,8 @@ def test_unknown_case_controller_and_days_are_named(shared: Path, tmp_path: Path
         evaluate(shared, tmp_path, cases=["boston"])
     with pytest.raises(ConfigError, match=r"--controllers: unknown controller 'mpc-x'"):
         evaluate(shared, tmp_path, controllers=["mpc-x"])
+    with pytest.raises(ConfigError, match=r"--baseline: unknown controller 'rbc-x'"):
+        evaluate(shared, tmp_path, baseline="rbc-x")
     case = next(c for c in CASES if c.name == "stuttgart-jan-600")
     with pytest.raises(ConfigError, match=r"--days: 40 days is longer than case"):
         case_experiment(case, shared=shared, days=40)

@@ -58,6 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--controllers", help="comma-separated subset of the controllers (the "
                                          "baseline is always run)")
     p.add_argument("--days", type=float, help="shorten every case to N days from its start")
+    p.add_argument("--baseline", help="the preset the ratios and checks are taken against "
+                                      "(default: rbc-tuned, loop.evaluate.BASELINE)")
     p.add_argument("--workers", type=int, help="parallel processes per case")
     p.add_argument("--report", action="store_true", help="also write each case's HTML report")
     p.add_argument("--json", action="store_true", help="print the evaluation as JSON")
@@ -245,7 +247,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         out = args.out or Path("out/evaluate" + ("-rc" if args.plant == "rc" else ""))
         ev = evaluate(args.shared, out, cases=split(args.cases), days=args.days,
                       controllers=split(args.controllers), workers=args.workers,
-                      report=args.report, plant=args.plant, progress=progress)
+                      report=args.report, plant=args.plant, progress=progress,
+                      **({"baseline": args.baseline} if args.baseline else {}))
     finally:
         finish()
     if args.json:

@@ -136,22 +136,26 @@ def _case(name: str) -> EvalCase:
                       f"{[c.name for c in CASES]}")
 
 
-def evaluated_controllers(subset: list[str] | None = None) -> list[str]:
+def evaluated_controllers(subset: list[str] | None = None, *, baseline: str = BASELINE
+                          ) -> list[str]:
     """The controllers to run: :data:`CONTROLLERS` that are presets (or ``subset``), with the
     baseline always included; ConfigError naming an unknown one."""
+    if baseline not in PRESETS:
+        raise ConfigError(f"--baseline: unknown controller {baseline!r}; expected one of "
+                          f"{sorted(PRESETS)}")
     names = list(subset) if subset else [c for c in CONTROLLERS if c in PRESETS]
     for n in names:
         if n not in PRESETS:
             raise ConfigError(f"--controllers: unknown controller {n!r}; expected some of "
                               f"{sorted(PRESETS)}")
-    if BASELINE not in names:
-        names.append(BASELINE)
+    if baseline not in names:
+        names.append(baseline)
     return list(dict.fromkeys(names))
 
 
 def case_experiment(case: EvalCase, *, shared: Path, days: float | None = None,
-                    controllers: list[str] | None = None, plant: str = "energyplus"
-                    ) -> Experiment:
+                    controllers: list[str] | None = None, plant: str = "energyplus",
+                    baseline: str = BASELINE) -> Experiment:
     """The case's experiment with the evaluated controllers, shortened to ``days`` (from its
     start) when given; on the RC plant (``plant="rc"``) with ``mpc-oracle`` as well."""
     from semantic_mpc.loop.kpi import ORACLE
@@ -161,7 +165,7 @@ def case_experiment(case: EvalCase, *, shared: Path, days: float | None = None,
         raise ConfigError(f"--plant: expected one of {list(PLANTS)}, got {plant!r}")
     path = EXAMPLES_DIR / case.file
     data = dict(load_toml(path, what="experiment file"))
-    names = evaluated_controllers(controllers)
+    names = evaluated_controllers(controllers, baseline=baseline)
     if plant == "rc":
         data["plant"] = {**data.get("plant", {}), "kind": "rc"}
         names = list(dict.fromkeys([ORACLE, *names]))
@@ -286,33 +290,37 @@ class CaseResult:
     expected: list[str] = field(default_factory=list)
     #: each controller's share of ``mpc-oracle``'s saving over the baseline (RC plant only)
     oracle_share: dict[str, float] | None = None
+    #: the controller the ratios and checks are taken against
+    baseline: str = BASELINE
     experiment: ExperimentResult | None = None
 
     def rows(self) -> list[dict[str, Any]]:
         """One table row per controller: cost ratio and discomfort difference to the baseline,
         worst violation, and the checks (the baseline's own row has none; a controller without
         KPIs has every number None and fails every check)."""
-        base = self.controllers.get(BASELINE)
+        bl = self.baseline
+        base = self.controllers.get(bl)
         out = []
         for name in dict.fromkeys([*self.expected, *self.controllers]):
             r = self.controllers.get(name, {})
             row: dict[str, Any] = {
                 "case": self.case.name, "sample": "in" if self.case.in_sample else "out",
-                "controller": name, "cost": r.get("cost"), "currency": self.currency,
+                "controller": name, "baseline": bl, "cost": r.get("cost"),
+                "currency": self.currency,
                 "tdis_occupied_kh": r.get("tdis_occupied_kh"),
                 "max_violation_k": r.get("max_violation_k"),
                 "cost_vs_baseline": None, "tdis_occupied_diff_kh": None,
                 "checks": {}, "pass": None}
             if self.oracle_share is not None:
                 row["oracle_share"] = self.oracle_share.get(name)
-            if base is not None and name != BASELINE:
+            if base is not None and name != bl:
                 bc, c = base.get("cost"), r.get("cost")
                 if isinstance(bc, int | float) and isinstance(c, int | float) and bc:
                     row["cost_vs_baseline"] = (c - bc) / abs(bc)  # < 0: cheaper, any sign
                 bt, t = base.get("tdis_occupied_kh"), r.get("tdis_occupied_kh")
                 if isinstance(bt, int | float) and isinstance(t, int | float):
                     row["tdis_occupied_diff_kh"] = t - bt
-            if name != BASELINE:
+            if name != bl:
                 row["checks"] = check_row(self.case, r, base)
                 row["pass"] = all(ch["pass"] for ch in row["checks"].values())
             out.append(row)
@@ -327,7 +335,7 @@ class CaseResult:
             "status": self.status, "success": self.success, "message": self.message,
             "out": str(self.out), "start": self.start, "end": self.end,
             "currency": self.currency, "wall_s": self.wall_s,
-            "criteria": {"baseline": BASELINE,
+            "criteria": {"baseline": self.baseline,
                          "discomfort_margin_kh": self.case.discomfort_margin_kh,
                          "worst_violation_k": self.case.worst_violation_k,
                          "cost_reduction": self.case.cost_reduction,
@@ -352,6 +360,7 @@ class EvaluationResult:
     wall_s: float
     days: float | None = None
     plant: str = "energyplus"
+    baseline: str = BASELINE
     json_path: Path | None = None
     markdown_path: Path | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -364,7 +373,7 @@ class EvaluationResult:
         the out-of-sample median cost ratio and largest discomfort difference, and how many
         out-of-sample cases pass."""
         out: dict[str, dict[str, Any]] = {}
-        rows = [r for r in self.rows() if r["controller"] != BASELINE]
+        rows = [r for r in self.rows() if r["controller"] != r["baseline"]]
         for name in dict.fromkeys(r["controller"] for r in rows):
             mine = [r for r in rows if r["controller"] == name]
             ins = [r for r in mine if r["sample"] == "in"]
@@ -390,7 +399,7 @@ class EvaluationResult:
     def to_dict(self) -> dict[str, Any]:
         return _finite({
             "status": self.status, "success": self.success, "message": self.message,
-            "baseline": BASELINE, "accepted_controller": ACCEPTED, "days": self.days,
+            "baseline": self.baseline, "accepted_controller": ACCEPTED, "days": self.days,
             "plant": self.plant,
             "out": str(self.out), "wall_s": self.wall_s,
             "cases": {n: c.to_dict() for n, c in self.cases.items()},
@@ -399,8 +408,9 @@ class EvaluationResult:
     def markdown(self) -> str:
         """Each case's KPIs, the per-case checks and the in-sample vs out-of-sample summary
         (Markdown)."""
-        return "\n\n".join([kpis_table(self.cases), case_table(self.rows()),
-                             summary_table(self.summary())])
+        return "\n\n".join([kpis_table(self.cases),
+                             case_table(self.rows(), baseline=self.baseline),
+                             summary_table(self.summary(), baseline=self.baseline)])
 
 
 def _fmt(v: Any, spec: str) -> str:
@@ -445,11 +455,11 @@ def kpis_table(cases: dict[str, CaseResult]) -> str:
     return "\n".join(lines)
 
 
-def case_table(rows: list[dict[str, Any]]) -> str:
+def case_table(rows: list[dict[str, Any]], *, baseline: str = BASELINE) -> str:
     """Markdown: one row per case and controller, the checks' verdict in the last column."""
     oracle = any("oracle_share" in r for r in rows)
-    lines = [f"| case | sample | controller | cost | vs {BASELINE} | occ. discomfort K·h | "
-             f"Δ vs {BASELINE} K·h | worst K | "
+    lines = [f"| case | sample | controller | cost | vs {baseline} | occ. discomfort K·h | "
+             f"Δ vs {baseline} K·h | worst K | "
              + ("share of the oracle's saving | " if oracle else "") + "checks |",
              "|---|---|---|---:|---:|---:|---:|---:|" + ("---:|" if oracle else "") + "---|"]
     for r in rows:
@@ -466,9 +476,9 @@ def case_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def summary_table(summary: dict[str, dict[str, Any]]) -> str:
+def summary_table(summary: dict[str, dict[str, Any]], *, baseline: str = BASELINE) -> str:
     """Markdown: in sample (the reproduce month) vs out of sample, per controller."""
-    lines = [f"| controller | in sample: cost vs {BASELINE} | Δ occ. discomfort K·h | checks | "
+    lines = [f"| controller | in sample: cost vs {baseline} | Δ occ. discomfort K·h | checks | "
              "out of sample: median cost vs baseline | max Δ occ. discomfort K·h | "
              "max worst K | cases passed |",
              "|---|---:|---:|---|---:|---:|---:|---:|"]
@@ -512,6 +522,7 @@ def evaluate(
     workers: int | None = None,
     report: bool = False,
     plant: str = "energyplus",
+    baseline: str = BASELINE,
     progress: ProgressCallback | None = None,
 ) -> EvaluationResult:
     """Run the evaluation cases and write ``evaluation.json`` and ``evaluation.md`` to ``out``.
@@ -527,6 +538,8 @@ def evaluate(
         report: also write each case's HTML report and figures.
         plant: "energyplus" (the cases' plant) or "rc": the same cases on the reference RC
             plant with ``mpc-oracle``, the bound (:data:`PLANTS`).
+        baseline: the preset the ratios and checks are taken against (default
+            :data:`BASELINE`; always run).
         progress: ``f(label, steps_done, steps_total)``; the label is ``case/controller``.
 
     Raises:
@@ -535,9 +548,9 @@ def evaluate(
     t0 = _time.perf_counter()
     shared_p = check_shared(shared)
     chosen = [_case(n) for n in dict.fromkeys(cases)] if cases else list(CASES)
-    names = evaluated_controllers(controllers)
+    names = evaluated_controllers(controllers, baseline=baseline)
     exps = [(c, case_experiment(c, shared=shared_p, days=days, controllers=names,
-                                plant=plant))
+                                plant=plant, baseline=baseline))
             for c in chosen]  # every file validated before the first run
     out_p = Path(out).resolve()
     out_p.mkdir(parents=True, exist_ok=True)
@@ -558,7 +571,7 @@ def evaluate(
                 case=case, status="failed", success=False, message=str(exc),
                 out=out_p / case.name, start=exp.period.start.isoformat(),
                 end=exp.period.end.isoformat(), currency="-", controllers={},
-                expected=run_names, wall_s=_time.perf_counter() - t_case)
+                expected=run_names, wall_s=_time.perf_counter() - t_case, baseline=baseline)
         else:
             done = {n: r.kpis for n, r in res.runs.items()
                     if r.kpis is not None and r.status == "done"}
@@ -569,34 +582,35 @@ def evaluate(
                 end=exp.period.end.isoformat(), currency=res.currency,
                 controllers={n: kpis[n] for n in run_names if n in kpis},
                 expected=run_names, wall_s=_time.perf_counter() - t_case, experiment=res,
-                oracle_share=_oracle_share(done))
+                oracle_share=_oracle_share(done, baseline), baseline=baseline)
         _write(out_p, results, days=days, wall=_time.perf_counter() - t0,  # as it goes
-               plant=plant)
+               plant=plant, baseline=baseline)
     ok = all(c.success for c in results.values())
     failed = [f"{n}: {c.message}" for n, c in results.items() if not c.success]
     ev = EvaluationResult(status="done" if ok else "failed", success=ok,
                           message="; ".join(failed) if failed else f"{len(results)} cases run",
                           cases=results, out=out_p, days=days, plant=plant,
-                          wall_s=_time.perf_counter() - t0)
+                          baseline=baseline, wall_s=_time.perf_counter() - t0)
     ev.json_path, ev.markdown_path = _write(out_p, results, days=days, wall=ev.wall_s, ev=ev)
     return ev
 
 
-def _oracle_share(kpis: dict[str, KPIs]) -> dict[str, float] | None:
-    """Each controller's share of the oracle's saving over :data:`BASELINE`
+def _oracle_share(kpis: dict[str, KPIs], baseline: str) -> dict[str, float] | None:
+    """Each controller's share of the oracle's saving over the baseline
     (:func:`~semantic_mpc.loop.kpi.oracle_shares`), None without an oracle run."""
     from semantic_mpc.loop.kpi import oracle_shares
 
-    return oracle_shares(kpis, baseline=BASELINE)
+    return oracle_shares(kpis, baseline=baseline)
 
 
 def _write(out: Path, results: dict[str, CaseResult], *, days: float | None, wall: float,
-           ev: EvaluationResult | None = None, plant: str = "energyplus") -> tuple[Path, Path]:
+           ev: EvaluationResult | None = None, plant: str = "energyplus",
+           baseline: str = BASELINE) -> tuple[Path, Path]:
     if ev is None:
         ok = all(c.success for c in results.values())
         ev = EvaluationResult(status="running", success=ok, message=f"{len(results)} cases so "
                               "far", cases=results, out=out, days=days, wall_s=wall,
-                              plant=plant)
+                              plant=plant, baseline=baseline)
     jp, mp = out / "evaluation.json", out / "evaluation.md"
     jp.write_text(json.dumps(ev.to_dict(), indent=2), encoding="utf-8")
     mp.write_text(ev.markdown() + "\n", encoding="utf-8")
