@@ -51,6 +51,7 @@ _COMMANDS: dict[str, tuple[str, ...]] = {
     "demo": ("semantic_mpc.loop._cli",),
     "reproduce": ("semantic_mpc.loop._cli",),
     "sweep": ("semantic_mpc.loop._cli",),
+    "evaluate": ("semantic_mpc.loop._cli",),
     "serve": ("semantic_mpc.services._cli", "semantic_mpc.services.boptest._cli",
               "semantic_mpc.field._cli"),
     "control": ("semantic_mpc.services._cli",),
