@@ -26,7 +26,12 @@ bounds it all. The result is the cheapest trial whose occupied discomfort (both 
 within the target: every candidate is a measured closed loop, and a pair found on the way
 (one side over its half, the sum within the target) may beat the bisections' end. When no
 trial is within the target, the one with the least discomfort is taken and the result says
-the target was not reached.
+the target was not reached: where the cooling capacity saturates no set-point in reach holds
+the band (``semantic-mpc reproduce --plant rc --controllers rbc-setback,rbc-tuned``: on the RC
+plant of Case 600 in July ``rbc-setback``'s 24 degC leaves 1.31 K h, the search's best,
+0.0 / 2.5 K, 1.94 K h). A per-side limit of ``m_max`` keeps each pair valid; a side could go
+further when the other stays at the edge (up to the band width less the dead-band), which
+this search does not try.
 
 Cache: the search's result is written next to the run (``tuning/<controller>.json``) and, when
 a cache folder is given, there too, keyed by a hash of everything a trial depends on (the
