@@ -6,7 +6,9 @@ plant gives (``a`` its discrete dynamics, ``b`` the increment per delivered W of
 actuator, ``c`` the zone air), starts each solve from the plant's state and uses the plant's
 exact disturbance increments ``w`` over the horizon; the price and the comfort band come from
 the :class:`~semantic_mpc.control.controller.Horizon` as for ``mpc``. No back-off by default:
-with a perfect model the band edge is safe to ride.
+with a perfect model the band edge is safe to ride. No move penalty (whatever the graph states
+for ``mpc``): the objective is the purchased energy's cost and the comfort slacks alone, so the
+oracle's cost is a bound on the cost.
 
 It never reads plant code: the loop hands it a :class:`PlantAccess` (plain arrays) through
 :meth:`OracleController.attach_plant` — the ``needs_plant`` flag of its family in
