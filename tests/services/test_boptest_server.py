@@ -315,7 +315,8 @@ def test_openapi_contract(server, test_id, shared_data: Path) -> None:
         def check(case) -> None:
             fresh = None
             if case.path.startswith("/stop"):  # stop a test of its own, not the shared one
-                fresh = httpx.post(f"{url}/testcases/bestest600/select", json={}).json()
+                fresh = httpx.post(f"{url}/testcases/bestest600/select", json={},
+                                   timeout=120).json()
                 case.path_parameters["testid"] = fresh["testid"]
             elif "testid" in case.path_parameters:
                 case.path_parameters["testid"] = test_id
@@ -326,7 +327,36 @@ def test_openapi_contract(server, test_id, shared_data: Path) -> None:
                                                      response_schema_conformance,
                                                      content_type_conformance))
             if case.path.endswith("/select") and response.status_code == 200:
-                httpx.put(f"{url}/stop/{response.json()['testid']}")
+                httpx.put(f"{url}/stop/{response.json()['testid']}", timeout=120)
 
         check()
     assert n_ops == 18  # every operation of the document
+
+
+def test_reinitialize_after_baseline_steps_is_a_replay(server) -> None:
+    """``initialize`` at the time a test reached under its baseline alone, with those steps as
+    warm-up, keeps the state (no replay): the same answers, to the bit, as the replay that the
+    same ``initialize`` runs once an override has acted; then the same override gives the same
+    next state."""
+    url, _ = server
+    t0, warm = JULY_1 + 14 * 3600.0, 6 * 300.0
+    cool = {"hvac_oveCooCoi_u": 0.6, "hvac_oveCooCoi_activate": 1}
+    answers = []
+    with httpx.Client(base_url=url, timeout=120) as c:
+        tid = c.post("/testcases/bestest600/select", json={}).json()["testid"]
+        try:
+            c.put(f"/step/{tid}", json={"step": 300})
+            # the boptest plant's warm-up: baseline steps, then initialize over them
+            c.put(f"/initialize/{tid}", json={"start_time": t0 - warm, "warmup_period": 0})
+            for _ in range(6):
+                c.post(f"/advance/{tid}", json={})
+            for _ in range(2):  # kept state, then (after the override) a replay from t0 - warm
+                y0 = c.put(f"/initialize/{tid}", json={"start_time": t0,
+                                                       "warmup_period": warm}).content
+                y1 = c.post(f"/advance/{tid}", json=cool).content
+                kpi = c.get(f"/kpi/{tid}").json()["payload"]
+                answers.append((y0, y1, kpi["ener_tot"]))
+        finally:
+            c.put(f"/stop/{tid}")
+    assert answers[0] == answers[1]
+    assert b"zon_reaTRooAir_y" in answers[0][0] and answers[0][2] > 0  # one step counted

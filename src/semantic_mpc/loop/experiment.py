@@ -11,8 +11,9 @@ Example (``examples/demo.toml`` and ``examples/reproduce.toml`` are complete one
     generate = { case = "600", site = "denver" }   # author the BESTEST IFC
     # ifc = "model.ifc"               # or an IFC file of your own
     # graph = "graph.ttl"             # or a finished graph (Turtle)
-    spec = "bestest600/spec.toml"     # HVAC/points/forecasts/controller spec (with ifc/generate)
-    zone = "BESTEST_case600"
+    spec = "bestest600/spec.toml"     # HVAC/points/forecasts/controller spec (with ifc/generate;
+                                      # with generate it applies to the generated case's zone)
+    zone = "BESTEST_case600"          # "BESTEST_case900" with generate = { case = "900" }
 
     [stores]                          # "{out}" is the run's output folder
     graph = "oxigraph:{out}/graph"
@@ -99,6 +100,10 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
                           "move_penalty": 0.0}),
     "rbc-paper": ("rbc", {"mode": "paper"}),
     "rbc-setback": ("rbc", {"mode": "setback"}),
+    # the set-back RBC with its occupied set-points moved inward from the comfort band by the
+    # smallest margin that keeps occupied discomfort <= 0.5 K h, searched on the evaluated
+    # period by the experiment (semantic_mpc.loop.tuning): the baseline to quote savings against
+    "rbc-tuned": ("rbc", {"mode": "setback", "tune": True}),
     # the bound: the MPC on the plant's own model, state and disturbances (plant kind "rc";
     # semantic_mpc.control.oracle), no back-off
     "mpc-oracle": ("oracle", {}),

@@ -6,7 +6,7 @@ scenario, initialises at the plant's start (``PUT /initialize``) and sets the co
 actuator shares (``power`` mode) and/or the set-points (``setpoint`` mode) on the inputs the
 graph names for them (:class:`~semantic_mpc.integration.boptest.BoptestRoles`), each with its
 ``_activate`` flag; a step without a command leaves the case's embedded baseline in control
-(the loop's warm-up). A command with set-points (``setpoint`` mode) writes only the
+(the loop's warm-up, whose commands say ``baseline``). A command with set-points (``setpoint`` mode) writes only the
 set-points, for the case's thermostat to track; otherwise the shares are written. At the
 first commanded step after baseline steps, the test is
 re-initialised there with those steps as BOPTEST's warm-up, so that the server's KPIs cover the
@@ -19,17 +19,60 @@ Time: BOPTEST's seconds from midnight, 1 January of ``year`` in local standard t
 
 from __future__ import annotations
 
+import http.client
 import math
+import select
 from typing import Any
+from urllib.parse import urlsplit
 
 import pandas as pd
 
 from semantic_mpc.errors import PlantError, ValidationError
+from semantic_mpc.integration.boptest_wire import Kelvin, celsius, dumps, loads
 from semantic_mpc.plant.base import Command, Measurement, Plant, check_period
 
-__all__ = ["BoptestPlant", "boptest_plant", "parse_boptest_options"]
+__all__ = ["BoptestPlant", "boptest_plant", "command_body", "parse_boptest_options"]
 
-_K = 273.15
+_JSON_HEADERS = {"Content-Type": "application/json", "Accept": "application/json"}
+
+
+class _Connection:
+    """One keep-alive HTTP/1.1 connection to the server (stdlib ``http.client``: on this
+    machine ~0.7-1.5 ms less per request than httpx, which matters at one request per step).
+    A connection the server closed while idle is reopened before the next request, so that a
+    request is never sent twice."""
+
+    def __init__(self, url: str, timeout: float) -> None:
+        parts = urlsplit(url)
+        self._cls = (http.client.HTTPSConnection if parts.scheme == "https"
+                     else http.client.HTTPConnection)
+        self._host, self._port = parts.hostname or "", parts.port
+        self._base = parts.path.rstrip("/")
+        self._timeout = timeout
+        self._conn: http.client.HTTPConnection | None = None
+
+    def request(self, method: str, path: str, body: bytes | None) -> tuple[int, bytes]:
+        conn = self._conn
+        if conn is not None and conn.sock is not None and \
+                select.select([conn.sock], [], [], 0)[0]:
+            conn.close()  # readable while idle: the server closed it (keep-alive timeout)
+        if conn is None:
+            conn = self._conn = self._cls(self._host, self._port, timeout=self._timeout)
+        try:
+            conn.request(method, self._base + path, body=body, headers=_JSON_HEADERS)
+            r = conn.getresponse()
+            data = r.read()
+        except BaseException:
+            conn.close()
+            raise
+        if r.will_close:
+            conn.close()
+        return r.status, data
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
 
 
 class BoptestPlant(Plant):
@@ -46,8 +89,8 @@ class BoptestPlant(Plant):
     def __init__(self, *, url: str, testcase: str, roles: Any, start: Any, end: Any,
                  dt: float, utc_offset: float, year: int | None = None,
                  electricity_price: str | None = None,
-                 measurements: dict[str, str] | None = None, timeout: float = 300.0,
-                 client: Any = None) -> None:
+                 measurements: dict[str, str] | None = None, timeout: float = 300.0
+                 ) -> None:
         super().__init__()
         self.start, self.end, self.dt, self.n_steps = check_period(start=start, end=end, dt=dt)
         if not isinstance(url, str) or not url.startswith(("http://", "https://")):
@@ -63,33 +106,35 @@ class BoptestPlant(Plant):
         self.electricity_price = electricity_price
         self.measurement_points = dict(measurements or {})
         self.timeout = float(timeout)
-        self._client = client
-        self._own_client = client is None
+        self._client: _Connection | None = None
         self.testid: str | None = None
         self.boptest_kpis: dict[str, Any] | None = None
         self._baseline_steps = 0
         self._commanded = False
 
     # -- HTTP ------------------------------------------------------------------------------
-    def _http(self) -> Any:
+    def _http(self) -> _Connection:
         if self._client is None:
-            import httpx
-
-            self._client = httpx.Client(timeout=self.timeout)
+            self._client = _Connection(self.url, self.timeout)
         return self._client
 
     def _call(self, method: str, path: str, body: Any = None) -> Any:
+        # kelvin values go both ways as exact decimals (integration.boptest_wire): the
+        # degC double we send or read is the one the other side meant
         try:
-            r = self._http().request(method, self.url + path, json=body)
-        except Exception as exc:  # noqa: BLE001 - httpx errors, one message
-            raise PlantError(f"BOPTEST {method} {self.url}{path}: {exc}") from exc
+            status, content = self._http().request(
+                method, path, None if body is None else dumps(body).encode("utf-8"))
+        except (OSError, http.client.HTTPException) as exc:
+            raise PlantError(f"BOPTEST {method} {self.url}{path}: "
+                             f"{type(exc).__name__}: {exc}") from exc
         try:
-            doc = r.json()
+            doc = loads(content)
         except ValueError:
             doc = None
-        if r.status_code != 200:
-            msg = doc.get("message") if isinstance(doc, dict) else r.text[:300]
-            raise PlantError(f"BOPTEST {method} {path}: HTTP {r.status_code}: {msg}")
+        if status != 200:
+            msg = (doc.get("message") if isinstance(doc, dict)
+                   else content[:300].decode("utf-8", "replace"))
+            raise PlantError(f"BOPTEST {method} {path}: HTTP {status}: {msg}")
         if isinstance(doc, dict) and "payload" in doc:
             return doc["payload"]
         return doc
@@ -102,10 +147,12 @@ class BoptestPlant(Plant):
             raise PlantError(f"BOPTEST: the answer lacks {self.roles.zone_temperature!r} "
                              f"(got {sorted(y)[:10] if isinstance(y, dict) else y!r})")
 
-        def get(quantity: str, offset: float = 0.0) -> float:
+        def get(quantity: str, kelvin: bool = False) -> float:
             name = self.measurement_points.get(quantity)
             v = None if name is None else y.get(name)
-            return math.nan if v is None else float(v) - offset
+            if v is None:
+                return math.nan
+            return celsius(v) if kelvin else float(v)
 
         extras = {"boptest_time": float(y.get("time", math.nan))}
         # the shares the case applied (the embedded baseline's or the overrides)
@@ -113,8 +160,11 @@ class BoptestPlant(Plant):
             v = y.get(name)
             if v is not None:
                 extras[f"u_{i}"] = float(v)
-        return Measurement(time=when, t_zone=float(y[self.roles.zone_temperature]) - _K,
-                           q_hvac=math.nan, t_amb=get("outdoor_air_temperature", _K),
+        t_zone = y[self.roles.zone_temperature]
+        if t_zone is None:
+            raise PlantError(f"BOPTEST: {self.roles.zone_temperature!r} is null at {when}")
+        return Measurement(time=when, t_zone=celsius(t_zone),
+                           q_hvac=math.nan, t_amb=get("outdoor_air_temperature", True),
                            ghi=get("global_horizontal_irradiance"), q_int=math.nan,
                            extras=extras)
 
@@ -155,29 +205,15 @@ class BoptestPlant(Plant):
 
     def _step_command(self, q_hvac: float, q_int: float | None,
                       command: Command) -> Measurement:
+        if command.baseline and not self._commanded:
+            # the loop's warm-up: the case's own embedded baseline controls (not in /kpi)
+            return self._step(q_hvac, q_int)
         if not self._commanded and self._baseline_steps:
             # restart with the baseline steps as BOPTEST's warm-up (same state, fresh KPIs)
             now = self._seconds(self._time_after(self._k or 0))
             self._initialize(now, self._baseline_steps * self.dt)
         self._commanded = True
-        body: dict[str, Any] = {}
-        setpoint_mode = command.t_set_heat is not None or command.t_set_cool is not None
-        if command.u and not setpoint_mode:
-            if len(command.u) != len(self.roles.actuators):
-                raise ValidationError(f"command.u: expected {len(self.roles.actuators)} "
-                                      f"actuator shares, got {len(command.u)}")
-            for name, v in zip(self.roles.actuators, command.u, strict=True):
-                body[name] = float(v)
-                body[name[:-2] + "_activate"] = 1
-        for point, sp in ((self.roles.heating_setpoint, command.t_set_heat),
-                          (self.roles.cooling_setpoint, command.t_set_cool)):
-            if sp is not None:
-                if point is None:
-                    raise PlantError("BOPTEST plant: the graph names no set-point input for "
-                                     "a setpoint command")
-                body[point] = float(sp) + _K
-                body[point[:-2] + "_activate"] = 1
-        return self._advance(body)
+        return self._advance(command_body(self.roles, command))
 
     def _close(self) -> None:
         try:
@@ -188,8 +224,32 @@ class BoptestPlant(Plant):
                 finally:
                     self._call("PUT", f"/stop/{self.testid}")
         finally:
-            if self._own_client and self._client is not None:
+            if self._client is not None:
                 self._client.close()
+
+
+def command_body(roles: Any, command: Command) -> dict[str, Any]:
+    """The ``/advance`` body of a command on the inputs ``roles`` names (each with its
+    ``_activate`` flag): the set-points [K] when the command has any, else the actuator
+    shares."""
+    body: dict[str, Any] = {}
+    setpoint_mode = command.t_set_heat is not None or command.t_set_cool is not None
+    if command.u and not setpoint_mode:
+        if len(command.u) != len(roles.actuators):
+            raise ValidationError(f"command.u: expected {len(roles.actuators)} "
+                                  f"actuator shares, got {len(command.u)}")
+        for name, v in zip(roles.actuators, command.u, strict=True):
+            body[name] = float(v)
+            body[name[:-2] + "_activate"] = 1
+    for point, sp in ((roles.heating_setpoint, command.t_set_heat),
+                      (roles.cooling_setpoint, command.t_set_cool)):
+        if sp is not None:
+            if point is None:
+                raise PlantError("BOPTEST plant: the graph names no set-point input for "
+                                 "a setpoint command")
+            body[point] = Kelvin(float(sp))  # written as the exact decimal in K (boptest_wire)
+            body[point[:-2] + "_activate"] = 1
+    return body
 
 
 def boptest_plant(options: Any, *, start: pd.Timestamp, end: pd.Timestamp, dt: float,
