@@ -17,7 +17,7 @@ from semantic_mpc.control.setup import ControllerSetup
 from semantic_mpc.errors import ConfigError
 from semantic_mpc.loop.closed_loop import run_closed_loop
 from semantic_mpc.loop.experiment import PRESETS, ControllerConfig, PlantConfig
-from semantic_mpc.loop.kpi import ORACLE_BASELINE, oracle_shares
+from semantic_mpc.loop.kpi import oracle_shares
 from semantic_mpc.loop.report import load_trace
 
 START = pd.Timestamp("2018-07-02T00:00:00Z")  # a Monday: occupied hours in the band 21-27
@@ -47,7 +47,7 @@ def day_runs(loop_setup: ControllerSetup, shared_data: Path, tmp_path: Path):
     setup = loop_setup  # N_c = 4 h (the graph's is 8 h): a short test
     p = plant(shared_data)
     oracle = run(setup, ctrl("mpc-oracle"), p, out / "oracle", checkpoint_every=96)
-    base = run(setup, ctrl(ORACLE_BASELINE), p, out / "base")
+    base = run(setup, ctrl("rbc-setback"), p, out / "base")
     return oracle, base, out
 
 
@@ -63,7 +63,7 @@ def test_oracle_keeps_the_band_for_no_more_than_the_baseline(day_runs):
     tr = load_trace(out / "oracle")
     # the one-step prediction is the plant's next air temperature (the model is exact)
     np.testing.assert_allclose(tr["pred_1"].to_numpy(), tr["t_zone"].to_numpy(), atol=1e-6)
-    shares = oracle_shares({ORACLE_BASELINE: kb, "mpc-oracle": ko})
+    shares = oracle_shares({"rbc-setback": kb, "mpc-oracle": ko}, baseline="rbc-setback")
     assert shares is not None and shares["mpc-oracle"] == pytest.approx(1.0)
 
 

@@ -312,9 +312,8 @@ def kpi_table(kpis: dict[str, KPIs], *, currency: str = "EUR") -> str:
     return "\n".join(rows)
 
 
-#: the baseline the oracle's saving is measured against (issue 12: ``rbc-tuned`` once it is a
-#: preset; one constant, so switching is one line)
-ORACLE_BASELINE = "rbc-setback"
+#: the baseline the oracle's saving is measured against (issue 12: the tuned thermostat)
+ORACLE_BASELINE = "rbc-tuned"
 #: the preset of the bound (the MPC on the plant's own model and state)
 ORACLE = "mpc-oracle"
 
