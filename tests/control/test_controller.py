@@ -368,3 +368,31 @@ def test_offset_free_two_state_controller_estimates_an_unmodelled_gain():
     e_plain, e_free = run(plain), run(free)
     assert abs(e_free.mean()) < 0.3 * abs(e_plain.mean())
     assert free.kf.x[2] > 0  # the disturbance it found heats the air
+
+
+def test_observe_carries_the_filter_over_steps_decided_elsewhere():
+    """Steps the loop's stale-read fallback decides: the two-state filter is advanced with
+    the commands applied, and the first step back records no one-step error."""
+    from semantic_mpc.control.bench import THETA2_BESTEST
+
+    truth = np.array(THETA2_BESTEST)
+    setup = _two_state_setup(truth)
+    ctrl = MPCController(setup, options=MPCControllerOptions(si_mode="never"))
+    decs, x, hist = _loop2(ctrl, setup, truth, 30, total=60)
+    n_before = ctrl._n_err
+    w = synthetic_july(60 + setup.n_c + 1, seed=0)
+    from semantic_mpc.control.rc2 import discretise2
+
+    ad, gd = discretise2(truth, setup.dt, q_int_air_fraction=0.6)
+    u = np.array([0.5, 0.0, 0.0, 0.0])
+    for k in range(30, 36):  # six steps under someone else's commands, no reading
+        now = Disturbance(t_amb=float(w["t_amb"][k]), solar=float(w["ghi"][k]),
+                          q_int=float(w["q_int"][k]))
+        ctrl.observe(k=k, time=START, u=u, now=now)
+        x = ad @ x + gd @ np.array([float(u @ ctrl.gain), w["t_amb"][k],
+                                    w["q_int"][k] * setup.floor_area, w["ghi"][k]])
+    # the filter followed the gap open loop on the true model: its air estimate is close
+    assert abs(ctrl.kf.x[0] - x[0]) < 0.05 and abs(ctrl._pred_next - x[0]) < 0.05
+    rest, _, _ = _loop2(ctrl, setup, truth, 40, start=36, x=x, history=hist, total=60)
+    assert ctrl._n_err == n_before + len(rest) - 1  # the first step back is not counted
+    assert all(d.mpc is not None and d.mpc.success for d in rest)

@@ -293,6 +293,7 @@ class MPCController:
         self._n_err = 0
         self._last_u: np.ndarray | None = None
         self._last_now: Disturbance | None = None
+        self._open_loop = False  # the last step was decided elsewhere (observe)
         self._pred_next = math.nan
         self._plan: tuple[int, np.ndarray] | None = None  # (step, u (N_c, m)) of the last optimum
         self.n_si = 0
@@ -440,8 +441,11 @@ class MPCController:
             self._last_now = now
             return out
         t_zone = float(chk.value)
-        # 1. the one-step error of the previous step (its prediction used the θ in force)
-        if (not chk.fault and self._last_u is not None and math.isfinite(self._pred_next)):
+        # 1. the one-step error of the previous step (its prediction used the θ in force; not
+        # after steps decided elsewhere, whose prediction ran open loop: observe())
+        open_loop, self._open_loop = self._open_loop, False
+        if (not chk.fault and not open_loop and self._last_u is not None
+                and math.isfinite(self._pred_next)):
             err = t_zone - self._pred_next
             self._errors[self._pos] = err
             self._pos = (self._pos + 1) % self.n_t
@@ -515,6 +519,23 @@ class MPCController:
         self._last_now = now
         return out
 
+    def observe(self, *, k: int, time: datetime, u: Any, now: Disturbance) -> None:
+        """Step ``k`` was decided elsewhere without a reading (the loop's stale-read fallback):
+        carry the model over it with the commands ``u`` applied and the actual disturbances
+        ``now``, so that the filter's state (two-state model), the next one-step prediction
+        and the k-step error record stay aligned. The first step back records no one-step
+        error (its prediction ran open loop)."""
+        u_arr = np.clip(np.asarray(u, dtype=float).reshape(-1), 0.0, 1.0)
+        est = self._pred_next  # the model's estimate of the zone temperature at step k
+        if self.kf is not None and self.kf.initialised:
+            self.kf.update(math.nan)
+        if self.mpc.options.backoff_mode == "horizon" and math.isfinite(est):
+            self._track_horizon_errors(est, good=False)
+        self._pred_next = self._advance(est, u_arr, now) if math.isfinite(est) else math.nan
+        self._last_u = u_arr
+        self._last_now = now
+        self._open_loop = True
+
     def _track_horizon_errors(self, y: float, *, good: bool) -> None:
         """Feed the MPC's k-step error record (the 'horizon' back-off) with the step that
         just ended: the commands applied, the actual disturbances, the measurement now."""
@@ -568,6 +589,7 @@ class MPCController:
                 "last_u": None if self._last_u is None else self._last_u.tolist(),
                 "last_now": None if self._last_now is None else
                 [self._last_now.t_amb, self._last_now.solar, self._last_now.q_int],
+                "open_loop": self._open_loop,
                 "plan": None if self._plan is None else [self._plan[0],
                                                          np.asarray(self._plan[1]).tolist()],
                 "n_si": self.n_si, "n_solver_failures": self.n_solver_failures,
@@ -589,6 +611,7 @@ class MPCController:
         self._pred_next = math.nan if state["pred_next"] is None else float(state["pred_next"])
         lu = state["last_u"]
         self._last_u = None if lu is None else np.asarray(lu, dtype=float)
+        self._open_loop = bool(state.get("open_loop", False))
         ln = state.get("last_now")
         self._last_now = None if ln is None else Disturbance(t_amb=float(ln[0]),
                                                              solar=float(ln[1]),

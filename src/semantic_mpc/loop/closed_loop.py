@@ -359,6 +359,9 @@ def run_closed_loop(
                                     "rule-based fallback takes over", name, k, age)
                         stale_fb.engage(t_zone=t_true, theta=theta_in_force)
                     dec = stale_fb.step(k=k, time=t_k, now=dist.now(k), age_s=age)
+                    observe = getattr(ctrl, "observe", None)
+                    if observe is not None:  # the controller's model follows the gap
+                        observe(k=k, time=t_k, u=dec.u, now=dist.now(k))
                 else:
                     if stale_fb.active:
                         log.warning("%s: step %d: reads are back; the controller takes over "
