@@ -156,9 +156,9 @@ def test_demo_experiment_uses_only_shipped_data():
 
 def test_reproduce_experiment(shared: Path):
     exp = reproduce_experiment(shared)
-    assert [c.name for c in exp.controllers] == ["mpc-paper", "mpc", "mpc-every-step",
-                                                "mpc-fixed", "rbc-paper", "rbc-setback",
-                                                "rbc-tuned"]
+    assert [c.name for c in exp.controllers] == ["mpc-paper", "mpc", "mpc-1r1c",
+                                                "mpc-every-step", "mpc-fixed", "rbc-paper",
+                                                "rbc-setback", "rbc-tuned"]
     assert exp.plant.options["weather"] == shared / "data/weather/DEU_Stuttgart.107380_IWEC.epw"
     assert exp.forecasts["price"].endswith("de_dayahead_2018_hourly.csv")
     with pytest.raises(ConfigError, match="--shared: .* has no data/ folder"):
