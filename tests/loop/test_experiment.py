@@ -145,7 +145,7 @@ def test_examples_equal_the_embedded_presets():
 
 def test_demo_experiment_uses_only_shipped_data():
     exp = demo_experiment()
-    assert [c.name for c in exp.controllers] == ["mpc", "mpc-every-step", "rbc-paper",
+    assert [c.name for c in exp.controllers] == ["mpc", "mpc-1r1c", "rbc-paper",
                                                 "rbc-setback", "rbc-tuned"]
     assert exp.controller("rbc-tuned").options.tune
     assert exp.plant.options["weather"] is not None
