@@ -592,7 +592,8 @@ class EconomicMPC:
                      ("threads", 1)):
             h.setOptionValue(k, v)
         status = h.passModel(lp)
-        if status != highspy.HighsStatus.kOk:
+        if status == highspy.HighsStatus.kError:  # kWarning (e.g. tiny coefficients of a
+            # many-state plant model, measured on the Case 900 RC plant) still solves
             raise SolverError(f"EconomicMPC: HiGHS rejected the LP ({status})")
         self._h = h
         self._inf = inf
