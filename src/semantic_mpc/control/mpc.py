@@ -863,28 +863,18 @@ class EconomicMPC:
         elif self._has_basis and self.options.shift_basis:
             self._shift_basis()
         self._restored_basis = None
-        # HiGHS's time limit counts the object's whole life: make it this solve's
-        h.setOptionValue("time_limit", float(h.getRunTime()) + float(self.options.time_limit))
         t_run = _time.perf_counter()
         try:
-            h.run()
+            status = self._run()
+            if status != self._kopt and warm_start and status != self._kinfeasible:
+                # a warm start can end without an optimum (HiGHS 'Unknown': measured a few
+                # times a month on the two-state LP, more on larger ones); once more from scratch
+                self.n_retries += 1
+                h.clearSolver()
+                status = self._run()
         except Exception as exc:  # noqa: BLE001 -- never raise inside the loop
             return self._failure("error", f"HiGHS raised {type(exc).__name__}: {exc}",
                                  t_start, backoff)
-        status = h.getModelStatus()
-        if status != self._kopt and warm_start and status != self._kinfeasible:
-            # a warm start can end without an optimum (HiGHS 'Unknown': measured a few times a
-            # month on the two-state LP, more on larger ones); once more from scratch
-            self.n_retries += 1
-            h.clearSolver()
-            h.setOptionValue("time_limit",
-                             float(h.getRunTime()) + float(self.options.time_limit))
-            try:
-                h.run()
-            except Exception as exc:  # noqa: BLE001 -- never raise inside the loop
-                return self._failure("error", f"HiGHS raised {type(exc).__name__}: {exc}",
-                                     t_start, backoff)
-            status = h.getModelStatus()
         solve_time = _time.perf_counter() - t_run
         self.n_solves += 1
         if status != self._kopt:
@@ -917,6 +907,14 @@ class EconomicMPC:
             q_hvac=u @ self.gain, backoff=backoff, solve_time=solve_time,
             total_time=_time.perf_counter() - t_start,
             iterations=int(info.simplex_iteration_count), x_pred=xs)
+
+    def _run(self) -> Any:
+        """One HiGHS run; returns the model status. HiGHS's time limit counts the object's
+        whole life: it is set to this run's."""
+        h = self._h
+        h.setOptionValue("time_limit", float(h.getRunTime()) + float(self.options.time_limit))
+        h.run()
+        return h.getModelStatus()
 
     def _failure(self, status: str, message: str, t_start: float, backoff: float,
                  solve_time: float = 0.0) -> MPCResult:
