@@ -31,6 +31,19 @@ def run(*, controller: str = "mpc-1r1c-every-step", out: str | Path | None = Non
     from semantic_mpc.loop.report import load_trace
 
     exp = demo_experiment()
+    if all(c.name != controller for c in exp.controllers):  # a preset the demo does not run
+        import dataclasses
+
+        from semantic_mpc.control.options import parse_options
+        from semantic_mpc.loop.experiment import PRESETS, ControllerConfig
+
+        if controller not in PRESETS:
+            raise LoopError(f"bench loop: {controller!r} is neither a demo controller nor a "
+                            f"preset ({sorted(PRESETS)})")
+        family, preset = PRESETS[controller]
+        cfg = ControllerConfig(name=controller, kind=controller, family=family,
+                               options=parse_options(family, preset, where=controller))
+        exp = dataclasses.replace(exp, controllers=(*exp.controllers, cfg))
     with tempfile.TemporaryDirectory(prefix="smpc-bench-loop-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
         t0 = _time.perf_counter()
