@@ -232,23 +232,10 @@ def _kappa(e: ElementRecord, mode: str) -> tuple[float, str, list[dict[str, Any]
     return kappa, "layers" if mode == "total" else "layers (effective)", used
 
 
-def envelope_parameters(elements: list[ElementRecord] | tuple[ElementRecord, ...], *,
-                        volume: float, air_change_rate: float | None = None,
-                        capacity_mode: str = DEFAULT_CAPACITY_MODE, solar_input: str = "ghi",
-                        bounds_factor: tuple[float, float] = (0.1, 10.0),
-                        defaults: list[dict[str, Any]] | tuple[dict[str, Any], ...] = (),
-                        ) -> EnvelopeResult:
-    """θ0 = (R_w0, C_z0, α0) and bounds from element records (see the module docstring).
-
-    ``defaults`` (the material defaults used to make the records) is copied into
-    ``breakdown["defaults"]`` so that the result lists every assumed value.
-
-    ``volume`` [m3] is the zone air volume; ``air_change_rate`` [1/h] adds infiltration.
-    Raises :class:`ValidationError` naming the element IRI and property, or the argument.
-    """
-    if capacity_mode not in _CAPACITY_MODES:
-        raise ValidationError(f"capacity_mode: expected one of {list(_CAPACITY_MODES)}, got "
-                              f"{capacity_mode!r}")
+def _check_arguments(*, solar_input: str, volume: float, air_change_rate: float | None,
+                     bounds_factor: Any, elements: Any) -> tuple[float, float, list[Any]]:
+    """The checks both envelope models share: the solar input, the volume, the air change
+    rate, the bounds factor (returned as floats) and a non-empty element list (returned)."""
     if solar_input not in _SOLAR_MODES:
         raise ValidationError(f"solar_input: expected one of {list(_SOLAR_MODES)}, got "
                               f"{solar_input!r}")
@@ -268,6 +255,29 @@ def envelope_parameters(elements: list[ElementRecord] | tuple[ElementRecord, ...
     elements = list(elements)
     if not elements:
         raise ValidationError("elements: the zone has no adjacent elements")
+    return f_lo, f_hi, elements
+
+
+def envelope_parameters(elements: list[ElementRecord] | tuple[ElementRecord, ...], *,
+                        volume: float, air_change_rate: float | None = None,
+                        capacity_mode: str = DEFAULT_CAPACITY_MODE, solar_input: str = "ghi",
+                        bounds_factor: tuple[float, float] = (0.1, 10.0),
+                        defaults: list[dict[str, Any]] | tuple[dict[str, Any], ...] = (),
+                        ) -> EnvelopeResult:
+    """θ0 = (R_w0, C_z0, α0) and bounds from element records (see the module docstring).
+
+    ``defaults`` (the material defaults used to make the records) is copied into
+    ``breakdown["defaults"]`` so that the result lists every assumed value.
+
+    ``volume`` [m3] is the zone air volume; ``air_change_rate`` [1/h] adds infiltration.
+    Raises :class:`ValidationError` naming the element IRI and property, or the argument.
+    """
+    if capacity_mode not in _CAPACITY_MODES:
+        raise ValidationError(f"capacity_mode: expected one of {list(_CAPACITY_MODES)}, got "
+                              f"{capacity_mode!r}")
+    f_lo, f_hi, elements = _check_arguments(solar_input=solar_input, volume=volume,
+                                            air_change_rate=air_change_rate,
+                                            bounds_factor=bounds_factor, elements=elements)
     seen: set[str] = set()
     assumed: list[dict[str, Any]] = [dict(d) for d in defaults]
     rows: list[dict[str, Any]] = []
@@ -395,28 +405,12 @@ def two_state_parameters(elements: list[ElementRecord] | tuple[ElementRecord, ..
     apertures; C_a from the air alone to :data:`C_A_UPPER` times its θ2 0. Raises
     :class:`ValidationError` naming the element or argument.
     """
-    if solar_input not in _SOLAR_MODES:
-        raise ValidationError(f"solar_input: expected one of {list(_SOLAR_MODES)}, got "
-                              f"{solar_input!r}")
-    if not (_finite(volume) and volume > 0):
-        raise ValidationError(f"volume: expected a positive zone volume in m3, got {volume!r}")
-    if air_change_rate is not None and not (_finite(air_change_rate) and air_change_rate >= 0):
-        raise ValidationError(f"air_change_rate: expected a non-negative rate in 1/h, got "
-                              f"{air_change_rate!r}")
+    f_lo, f_hi, elements = _check_arguments(solar_input=solar_input, volume=volume,
+                                            air_change_rate=air_change_rate,
+                                            bounds_factor=bounds_factor, elements=elements)
     if not (_finite(furniture_capacity) and furniture_capacity >= 0):
         raise ValidationError(f"furniture_capacity: expected a non-negative capacity in "
                               f"J/(m3 K), got {furniture_capacity!r}")
-    try:
-        f_lo, f_hi = (float(f) for f in bounds_factor)
-    except (TypeError, ValueError):
-        raise ValidationError(f"bounds_factor: expected (lower, upper), got "
-                              f"{bounds_factor!r}") from None
-    if not (0 < f_lo <= 1.0 <= f_hi and math.isfinite(f_hi)):
-        raise ValidationError(f"bounds_factor: expected 0 < lower <= 1 <= upper, got "
-                              f"{bounds_factor!r}")
-    elements = list(elements)
-    if not elements:
-        raise ValidationError("elements: the zone has no adjacent elements")
     c_m = sum_ak2 = a_t = h_op = h_w = g_area = 0.0
     rows = []
     seen: set[str] = set()
