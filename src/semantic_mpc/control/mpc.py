@@ -694,9 +694,11 @@ class EconomicMPC:
         if basis is None and self._has_basis:  # read from HiGHS only here, not every solve
             b = self._h.getBasis()
             basis = ([int(s) for s in b.col_status], [int(s) for s in b.row_status])
-        out = {"theta": [float(x) for x in self.theta], "errors": list(self._errors),
+        out: dict[str, Any] = {"theta": [float(x) for x in self.theta], "errors": list(self._errors),
                "basis": None if basis is None else [list(basis[0]), list(basis[1])],
-               "n_solves": self.n_solves, "horizon_errors": self.horizon_errors.state()}
+               "n_solves": self.n_solves}
+        if self.options.backoff_mode == "horizon":  # its N_c x window record, only when used
+            out["horizon_errors"] = self.horizon_errors.state()
         if not self._rc1:
             out["model"] = {"a": self.model.a.tolist(), "b": self.model.b.tolist(),
                             "c": self.model.c.tolist(),
