@@ -5,6 +5,11 @@ fixed step ``dt`` [s]. ``reset(start)`` returns the state at ``start``; each ``s
 by ``dt`` with the given convective HVAC heat and returns the :class:`Measurement` at the *end*
 of the step. Plants are deterministic: the same inputs give the same outputs.
 
+:class:`MultiZonePlant` is the same contract for a building of several controlled zones: one
+heat (and gains) per zone per step, one :class:`ZonesMeasurement` back. Both kinds carry
+``defaults``: every value the plant's generator had to assume, as ``{"what", "where",
+"value", "why"}`` records for the run's report (empty where the plant assumes nothing).
+
 EPW files and EnergyPlus run on local *standard* time (the EPW header's offset); the API is UTC.
 """
 
@@ -12,17 +17,19 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, TypeVar
 
 import pandas as pd
 
 from semantic_mpc._time import to_utc
 from semantic_mpc.errors import PlantError, ValidationError
 
-__all__ = ["Command", "Measurement", "Plant", "check_period", "check_power", "check_weather", "to_utc"]
+__all__ = ["Command", "Measurement", "MultiZonePlant", "Plant", "ZonesMeasurement", "check_period",
+           "check_power", "check_powers", "check_weather", "to_utc"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,6 +60,36 @@ class Measurement:
     t_amb: float
     ghi: float
     q_int: float
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ZonesMeasurement:
+    """What a :class:`MultiZonePlant` reports after a step: one value per controlled zone
+    (in ``plant.zones`` order) where the single-zone :class:`Measurement` has one.
+
+    Attributes
+    ----------
+    time : pd.Timestamp
+        tz-aware UTC time at the *end* of the step (at ``start`` for the initial state).
+    t_zones : tuple of float
+        Zone mean air temperature per controlled zone [°C].
+    q_hvac : tuple of float
+        HVAC heat delivered to each zone's air during the step [W] (negative = cooling).
+    t_amb, ghi : float
+        Outdoor dry-bulb temperature [°C] and global horizontal irradiance [W/m2].
+    q_int : tuple of float
+        Internal heat gains per controlled zone during the step [W].
+    extras : dict
+        Plant-specific extra outputs (names with units in the plant's docs).
+    """
+
+    time: pd.Timestamp
+    t_zones: tuple[float, ...]
+    q_hvac: tuple[float, ...]
+    t_amb: float
+    ghi: float
+    q_int: tuple[float, ...]
     extras: dict[str, float] = field(default_factory=dict)
 
 
@@ -108,23 +145,38 @@ def check_power(value: Any, *, name: str) -> float:
     return float(value)
 
 
-class Plant(abc.ABC):
-    """A building emulator stepped at a fixed ``dt`` over ``[start, end)``.
+def check_powers(values: Any, *, name: str, zones: Sequence[str]) -> tuple[float, ...]:
+    """Return ``values`` (one power per zone of ``zones``) as floats [W]; ValidationError
+    naming ``name``, the zone and the expected length otherwise."""
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+        raise ValidationError(f"{name}: expected one number of watts per zone ({len(zones)}: "
+                              f"{', '.join(zones)}), got {values!r}")
+    items = list(values)
+    if len(items) != len(zones):
+        raise ValidationError(f"{name}: expected {len(zones)} values (one per zone: "
+                              f"{', '.join(zones)}), got {len(items)}")
+    return tuple(check_power(v, name=f"{name}[{i}] (zone {z!r})")
+                 for i, (v, z) in enumerate(zip(items, zones, strict=True)))
 
-    Subclasses set ``self.start``, ``self.end`` (UTC), ``self.dt`` [s] and ``self.n_steps`` and
-    implement :meth:`_reset` and :meth:`_step`; this base class checks the call sequence.
-    """
+
+_Self = TypeVar("_Self", bound="_Stepped")
+
+
+class _Stepped:
+    """What :class:`Plant` and :class:`MultiZonePlant` share: the period, the time grid, the
+    call sequence (reset before step, no step past the end, nothing after close)."""
 
     start: pd.Timestamp
     end: pd.Timestamp
     dt: float
     n_steps: int
+    #: every value the plant's generator had to assume: ``{"what", "where", "value", "why"}``
+    defaults: tuple[dict[str, Any], ...] = ()
 
     def __init__(self) -> None:
         self._k: int | None = None  # steps taken since reset; None before reset
         self._closed = False
 
-    # -- public API --------------------------------------------------------------------------
     @property
     def time(self) -> pd.Timestamp | None:
         """UTC time of the current state (None before :meth:`reset`)."""
@@ -137,12 +189,7 @@ class Plant(abc.ABC):
         """Steps left before ``end`` (0 before reset)."""
         return 0 if self._k is None else self.n_steps - self._k
 
-    def reset(self, start: Any = None) -> Measurement:
-        """Put the plant in its initial state at ``start`` (default: the period's start).
-
-        ``start`` must equal the period's start given at construction: plants cannot jump in
-        time (build a new plant for another period).
-        """
+    def _begin_reset(self, start: Any) -> None:
         self._check_open()
         t0 = self.start if start is None else to_utc(start, argument="start")
         if t0 != self.start:
@@ -150,28 +197,13 @@ class Plant(abc.ABC):
                 f"start: this plant runs from {self.start}; got {t0} (build a new plant for "
                 "another period)")
         self._time_after(0)  # build the time grid outside the stepping loop
-        m = self._reset()
-        self._k = 0
-        return m
 
-    def step(self, *, q_hvac: float, q_int: float | None = None,
-             command: Command | None = None) -> Measurement:
-        """Advance one ``dt`` with ``q_hvac`` [W] delivered (convective) to the zone air.
-
-        ``q_int`` [W] total internal gains during the step; ``None`` = the plant's default
-        schedule. ``command`` the controller's actuator commands / set-points, for plants that
-        take them (:meth:`_step_command`). Returns the measurement at the end of the step.
-        """
+    def _begin_step(self) -> None:
         self._check_open()
         if self._k is None:
             raise PlantError("step: call reset() before step()")
         if self._k >= self.n_steps:
             raise PlantError(f"step: the period ends at {self.end}; no steps left")
-        q = check_power(q_hvac, name="q_hvac")
-        qi = None if q_int is None else check_power(q_int, name="q_int")
-        m = self._step(q, qi) if command is None else self._step_command(q, qi, command)
-        self._k += 1
-        return m
 
     def close(self) -> None:
         """Release the plant's resources (idempotent)."""
@@ -183,26 +215,12 @@ class Plant(abc.ABC):
     def closed(self) -> bool:
         return self._closed
 
-    def __enter__(self) -> Plant:
+    def __enter__(self: _Self) -> _Self:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
-
-    # -- to implement -------------------------------------------------------------------------
-    @abc.abstractmethod
-    def _reset(self) -> Measurement:
-        """Return the initial measurement at ``self.start``."""
-
-    @abc.abstractmethod
-    def _step(self, q_hvac: float, q_int: float | None) -> Measurement:
-        """Advance one step (arguments already validated)."""
-
-    def _step_command(self, q_hvac: float, q_int: float | None,
-                      command: Command) -> Measurement:
-        """Advance one step with the controller's ``command``; default: the heat alone."""
-        return self._step(q_hvac, q_int)
 
     def _close(self) -> None:  # noqa: B027 - optional hook
         """Release resources."""
@@ -219,3 +237,95 @@ class Plant(abc.ABC):
                                        freq=pd.Timedelta(seconds=self.dt)))
             self.__dict__["_times"] = times
         return times[k]
+
+
+class Plant(_Stepped, abc.ABC):
+    """A building emulator stepped at a fixed ``dt`` over ``[start, end)``.
+
+    Subclasses set ``self.start``, ``self.end`` (UTC), ``self.dt`` [s] and ``self.n_steps`` and
+    implement :meth:`_reset` and :meth:`_step`; this base class checks the call sequence.
+    ``defaults`` lists what the plant's generator assumed (``()`` when nothing).
+    """
+
+    def reset(self, start: Any = None) -> Measurement:
+        """Put the plant in its initial state at ``start`` (default: the period's start).
+
+        ``start`` must equal the period's start given at construction: plants cannot jump in
+        time (build a new plant for another period).
+        """
+        self._begin_reset(start)
+        m = self._reset()
+        self._k = 0
+        return m
+
+    def step(self, *, q_hvac: float, q_int: float | None = None,
+             command: Command | None = None) -> Measurement:
+        """Advance one ``dt`` with ``q_hvac`` [W] delivered (convective) to the zone air.
+
+        ``q_int`` [W] total internal gains during the step; ``None`` = the plant's default
+        schedule. ``command`` the controller's actuator commands / set-points, for plants that
+        take them (:meth:`_step_command`). Returns the measurement at the end of the step.
+        """
+        self._begin_step()
+        q = check_power(q_hvac, name="q_hvac")
+        qi = None if q_int is None else check_power(q_int, name="q_int")
+        m = self._step(q, qi) if command is None else self._step_command(q, qi, command)
+        assert self._k is not None
+        self._k += 1
+        return m
+
+    # -- to implement -------------------------------------------------------------------------
+    @abc.abstractmethod
+    def _reset(self) -> Measurement:
+        """Return the initial measurement at ``self.start``."""
+
+    @abc.abstractmethod
+    def _step(self, q_hvac: float, q_int: float | None) -> Measurement:
+        """Advance one step (arguments already validated)."""
+
+    def _step_command(self, q_hvac: float, q_int: float | None,
+                      command: Command) -> Measurement:
+        """Advance one step with the controller's ``command``; default: the heat alone."""
+        return self._step(q_hvac, q_int)
+
+
+class MultiZonePlant(_Stepped, abc.ABC):
+    """A building emulator of several controlled zones, stepped at a fixed ``dt``.
+
+    ``zones`` names the controlled zones as the graph / ``BuildingSetup`` knows them (the
+    order of every vector in and out). ``step(q_hvac=[...], q_int=[...])`` takes one
+    convective heat [W] (and optionally one internal gain [W]) per zone for the step and
+    returns the :class:`ZonesMeasurement` at its end. Subclasses set ``zones``, ``start``,
+    ``end``, ``dt``, ``n_steps`` (and ``defaults``) and implement :meth:`_reset` and
+    :meth:`_step`; this base class checks the call sequence and the vectors.
+    """
+
+    zones: tuple[str, ...]
+
+    def reset(self, start: Any = None) -> ZonesMeasurement:
+        """Put the plant in its initial state at ``start`` (default: the period's start)."""
+        self._begin_reset(start)
+        m = self._reset()
+        self._k = 0
+        return m
+
+    def step(self, *, q_hvac: Sequence[float],
+             q_int: Sequence[float] | None = None) -> ZonesMeasurement:
+        """Advance one ``dt`` with ``q_hvac[i]`` [W] delivered (convective) to zone
+        ``zones[i]``'s air; ``q_int[i]`` [W] its internal gains (None = the plant's default)."""
+        self._begin_step()
+        q = check_powers(q_hvac, name="q_hvac", zones=self.zones)
+        qi = None if q_int is None else check_powers(q_int, name="q_int", zones=self.zones)
+        m = self._step(q, qi)
+        assert self._k is not None
+        self._k += 1
+        return m
+
+    @abc.abstractmethod
+    def _reset(self) -> ZonesMeasurement:
+        """Return the initial measurement at ``self.start``."""
+
+    @abc.abstractmethod
+    def _step(self, q_hvac: tuple[float, ...],
+              q_int: tuple[float, ...] | None) -> ZonesMeasurement:
+        """Advance one step (arguments already validated, one value per zone)."""

@@ -39,7 +39,7 @@ import pandas as pd
 from semantic_mpc.buildings.definition import BuildingDefinition
 from semantic_mpc.buildings.sites import epw_site
 from semantic_mpc.errors import PlantError, ValidationError
-from semantic_mpc.plant._ep_worker import CMD, MEAS, read_err
+from semantic_mpc.plant._ep_worker import pack_command, read_err, unpack_measurement
 from semantic_mpc.plant.base import Measurement, Plant, check_period, check_weather
 from semantic_mpc.plant.idf import (
     ENERGYPLUS_TIMESTEPS,
@@ -48,7 +48,7 @@ from semantic_mpc.plant.idf import (
     building_idf,
 )
 
-__all__ = ["EnergyPlusPlant", "energyplus_available"]
+__all__ = ["EnergyPlusPlant", "EnergyPlusRun", "energyplus_available"]
 
 log = logging.getLogger(__name__)
 
@@ -64,35 +64,26 @@ def energyplus_available() -> bool:
     return True
 
 
-class EnergyPlusPlant(Plant):
-    """EnergyPlus plant generated from a building definition.
+class EnergyPlusRun:
+    """The EnergyPlus co-simulation both plant kinds run (single- and multi-zone): the period on
+    local standard time, the worker process and its pipe, failures as :class:`PlantError`.
 
-    Parameters
-    ----------
-    building : BuildingDefinition
-        The building (geometry, constructions, windows, infiltration, gains, site).
-    weather : path
-        EPW weather file (EnergyPlus reads 32- and 35-field files).
-    start, end : tz-aware timestamps
-        The period ``[start, end)``.
-    dt : float
-        Step [s]; ``3600/dt`` must be one of EnergyPlus' time steps per hour.
-    internal_gains : {"standard", "actuated"}
-        ``"standard"``: the definition's constant gains (``step(q_int=...)`` is refused);
-        ``"actuated"``: ``step(q_int=W)`` sets the gains for the step (None = the default).
-    workdir : path, optional
-        Where EnergyPlus writes its files (kept); default a temporary folder removed on close.
-    startup_timeout, step_timeout : float
-        Seconds to wait for warm-up / a step before giving up with PlantError.
-
-    ``Measurement.extras``: ``q_sol_trans`` [W] solar transmitted through the windows.
+    A subclass calls :meth:`_init_run` in its constructor, sets ``idf_text``, and implements
+    :meth:`_worker_zones` (the zones the worker actuates and their objects).
     """
 
-    def __init__(self, building: BuildingDefinition, *, weather: Any, start: Any, end: Any,
-                 dt: float = 300.0, internal_gains: str = "standard", workdir: Any = None,
-                 startup_timeout: float = 300.0, step_timeout: float = 60.0) -> None:
-        super().__init__()
-        self._check_building(building)
+    start: pd.Timestamp
+    end: pd.Timestamp
+    dt: float
+    n_steps: int
+    idf_text: str
+    _k: int | None
+
+    def _init_run(self, *, site: Any, weather: Any, start: Any, end: Any, dt: float,
+                  internal_gains: str, workdir: Any, startup_timeout: float,
+                  step_timeout: float) -> tuple[Any, Any, int]:
+        """Check the period and the weather against ``site``; return the RunPeriod's first and
+        last local day and the time steps per hour."""
         self.start, self.end, self.dt, self.n_steps = check_period(start=start, end=end, dt=dt)
         per_hour = 3600.0 / self.dt
         if abs(per_hour - round(per_hour)) > 1e-9 or round(per_hour) not in ENERGYPLUS_TIMESTEPS:
@@ -103,18 +94,17 @@ class EnergyPlusPlant(Plant):
                 f"internal_gains: expected one of {_GAINS_MODES}, got {internal_gains!r}")
         self.weather = check_weather(weather).resolve()
         epw_offset = epw_site(self.weather).utc_offset
-        if abs(epw_offset - building.site.utc_offset) > 1e-9:
+        if abs(epw_offset - site.utc_offset) > 1e-9:
             # EnergyPlus runs the EPW rows on the IDF site's clock: a different offset would
             # put the weather hours off the plant's UTC time line
             raise ValidationError(
                 f"weather: {self.weather.name} is on UTC{epw_offset:+g} local standard time, but "
-                f"the building's site {building.site.name!r} is on "
-                f"UTC{building.site.utc_offset:+g}; use a building at the weather file's site")
-        self.building = building
+                f"the building's site {site.name!r} is on "
+                f"UTC{site.utc_offset:+g}; use a building at the weather file's site")
         self.internal_gains = internal_gains
         self.startup_timeout = float(startup_timeout)
         self.step_timeout = float(step_timeout)
-        offset = pd.Timedelta(hours=building.site.utc_offset)
+        offset = pd.Timedelta(hours=site.utc_offset)
         local0 = (self.start + offset).tz_localize(None)
         local1 = (self.end + offset).tz_localize(None)
         midnight = local0.normalize()
@@ -124,27 +114,17 @@ class EnergyPlusPlant(Plant):
                 f"start: {self.start} is not on the dt={self.dt:g} s grid of local standard time")
         self._n_skip = int(round(skip))
         last_day = (local1 - pd.Timedelta(seconds=self.dt)).normalize()
-        self.idf_text = self._idf(building, start_local=midnight.date(),
-                                  end_local=last_day.date(),
-                                  timesteps_per_hour=int(round(per_hour)))
         self._own_workdir = workdir is None
         self._workdir_arg = None if workdir is None else Path(workdir)
         self.workdir: Path | None = None
         self._proc: Any = None
         self._conn: Any = None
         self._finished = False
+        return midnight.date(), last_day.date(), int(round(per_hour))
 
-    # -- what the subclasses change (the building kind and its IDF) -------------------------
-    def _check_building(self, building: Any) -> None:
-        if not isinstance(building, BuildingDefinition):
-            raise ValidationError(
-                f"building: expected a BuildingDefinition, got {type(building).__name__}")
-
-    def _idf(self, building: Any, *, start_local: Any, end_local: Any,
-             timesteps_per_hour: int) -> str:
-        return building_idf(building, start_local=start_local, end_local=end_local,
-                            timesteps_per_hour=timesteps_per_hour, hvac="actuated")
-
+    def _worker_zones(self) -> tuple[list[str], list[str], list[str]]:
+        """``(zones, hvac_objects, gains_objects)``: the EnergyPlus zones the worker actuates."""
+        raise NotImplementedError
     # -- worker management -----------------------------------------------------------------
     def _start_worker(self) -> None:
         self._stop_worker()
@@ -155,14 +135,13 @@ class EnergyPlusPlant(Plant):
         else:
             self.workdir = self._workdir_arg
             self.workdir.mkdir(parents=True, exist_ok=True)
-        b = self.building
         (self.workdir / "in.idf").write_text(self.idf_text)
+        zones, hvac_objects, gains_objects = self._worker_zones()
         config = {
             "idf": str(self.workdir / "in.idf"), "weather": str(self.weather),
-            "workdir": str(self.workdir), "zone": b.zone_name, "hvac_object": HVAC_OBJECT,
-            "gains_object": GAINS_OBJECT, "n_skip": self._n_skip,
+            "workdir": str(self.workdir), "zones": zones, "hvac_objects": hvac_objects,
+            "gains_objects": gains_objects, "n_skip": self._n_skip,
             "actuate_gains": self.internal_gains == "actuated",
-            "default_gains": float(b.internal_gains),
         }
         cfg_path = self.workdir / "smpc-worker.json"
         cfg_path.write_text(json.dumps(config))
@@ -270,8 +249,82 @@ class EnergyPlusPlant(Plant):
         self._stop_worker()
         raise PlantError(f"EnergyPlus worker (pid {pid}) died: {why}", err_lines=err)
 
+    def _exchange(self, q_hvac: tuple[float, ...], q_int: tuple[float, ...] | None) -> bytes:
+        """Send one step's command (a value per actuated zone); return the measurement."""
+        if self._conn is None:
+            raise PlantError("EnergyPlus: the worker is not running (call reset())")
+        try:
+            self._conn.send_bytes(pack_command(q_hvac, q_int))
+        except (BrokenPipeError, OSError) as exc:
+            self._raise_dead(f"cannot send the step ({exc})")
+        return self._receive(self.step_timeout)
+
+    def __del__(self) -> None:  # a forgotten plant must not leave its worker waiting
+        try:
+            self._stop_worker()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+    def _close(self) -> None:
+        self._stop_worker()
+        if self._own_workdir and self.workdir is not None:
+            shutil.rmtree(self.workdir, ignore_errors=True)
+
+
+class EnergyPlusPlant(EnergyPlusRun, Plant):
+    """EnergyPlus plant generated from a building definition.
+
+    Parameters
+    ----------
+    building : BuildingDefinition
+        The building (geometry, constructions, windows, infiltration, gains, site).
+    weather : path
+        EPW weather file (EnergyPlus reads 32- and 35-field files).
+    start, end : tz-aware timestamps
+        The period ``[start, end)``.
+    dt : float
+        Step [s]; ``3600/dt`` must be one of EnergyPlus' time steps per hour.
+    internal_gains : {"standard", "actuated"}
+        ``"standard"``: the definition's constant gains (``step(q_int=...)`` is refused);
+        ``"actuated"``: ``step(q_int=W)`` sets the gains for the step (None = the default).
+    workdir : path, optional
+        Where EnergyPlus writes its files (kept); default a temporary folder removed on close.
+    startup_timeout, step_timeout : float
+        Seconds to wait for warm-up / a step before giving up with PlantError.
+
+    ``Measurement.extras``: ``q_sol_trans`` [W] solar transmitted through the windows.
+    """
+
+    def __init__(self, building: BuildingDefinition, *, weather: Any, start: Any, end: Any,
+                 dt: float = 300.0, internal_gains: str = "standard", workdir: Any = None,
+                 startup_timeout: float = 300.0, step_timeout: float = 60.0) -> None:
+        super().__init__()
+        self._check_building(building)
+        self.building = building
+        first, last, per_hour = self._init_run(
+            site=building.site, weather=weather, start=start, end=end, dt=dt,
+            internal_gains=internal_gains, workdir=workdir, startup_timeout=startup_timeout,
+            step_timeout=step_timeout)
+        self.idf_text = self._idf(building, start_local=first, end_local=last,
+                                  timesteps_per_hour=per_hour)
+
+    # -- what the subclasses change (the building kind and its IDF) -------------------------
+    def _check_building(self, building: Any) -> None:
+        if not isinstance(building, BuildingDefinition):
+            raise ValidationError(
+                f"building: expected a BuildingDefinition, got {type(building).__name__}")
+
+    def _idf(self, building: Any, *, start_local: Any, end_local: Any,
+             timesteps_per_hour: int) -> str:
+        return building_idf(building, start_local=start_local, end_local=end_local,
+                            timesteps_per_hour=timesteps_per_hour, hvac="actuated")
+
+    def _worker_zones(self) -> tuple[list[str], list[str], list[str]]:
+        return [self.building.zone_name], [HVAC_OBJECT], [GAINS_OBJECT]
+
     def _measurement(self, msg: bytes, when: pd.Timestamp) -> Measurement:
-        t_zone, q_hvac, t_amb, ghi, q_int, q_sol, month, day, hour, minute = MEAS.unpack(msg[1:])
+        (t_amb, ghi, month, day, _, _), zones = unpack_measurement(msg, 1)
+        t_zone, q_hvac, q_int, q_sol = zones[0]
         return Measurement(time=when, t_zone=t_zone, q_hvac=q_hvac, t_amb=t_amb, ghi=ghi,
                            q_int=q_int, extras={"q_sol_trans": q_sol,
                                                 "ep_month": float(month), "ep_day": float(day)})
@@ -287,24 +340,6 @@ class EnergyPlusPlant(Plant):
             raise ValidationError(
                 "q_int: this EnergyPlus plant uses the definition's constant gains "
                 "(internal_gains='standard'); build it with internal_gains='actuated'")
-        if self._conn is None:
-            raise PlantError("EnergyPlus: the worker is not running (call reset())")
-        cmd = b"S" + CMD.pack(q_hvac, 0.0 if q_int is None else q_int, q_int is not None)
-        try:
-            self._conn.send_bytes(cmd)
-        except (BrokenPipeError, OSError) as exc:
-            self._raise_dead(f"cannot send the step ({exc})")
-        msg = self._receive(self.step_timeout)
+        msg = self._exchange((q_hvac,), None if q_int is None else (q_int,))
         assert self._k is not None
         return self._measurement(msg, self._time_after(self._k + 1))
-
-    def __del__(self) -> None:  # a forgotten plant must not leave its worker waiting
-        try:
-            self._stop_worker()
-        except Exception:  # noqa: BLE001 - interpreter shutdown
-            pass
-
-    def _close(self) -> None:
-        self._stop_worker()
-        if self._own_workdir and self.workdir is not None:
-            shutil.rmtree(self.workdir, ignore_errors=True)
