@@ -87,6 +87,10 @@ class MultiZoneBuilding:
     ground_reflectance: float = 0.2  # -
     internal_gains_radiative_fraction: float = 0.6  # -
     defaults: tuple[dict[str, Any], ...] = field(default_factory=tuple)
+    #: EnergyPlus Building North Axis [deg]: the true azimuth of the vertices' +y axis
+    #: (clockwise from north); ``north_axis_source`` says where it came from when assumed
+    north_axis: float = 0.0
+    north_axis_source: str = ""
 
     def zone(self, name: str) -> ZoneModel:
         for z in self.zones:

@@ -380,6 +380,9 @@ def building_from_graph(store: Any, *, site: Site, name: str | None = None,
                                          vertices=_points(pts),
                                          u_value=cons.u_value, construction=cons,
                                          element=e.iri))
+    north_axis, north_source = _north_axis(opaque_faces, record)
+    if north_source:
+        note("north axis", north_axis, north_source)
     for key in ("ground_temperature", "ground_reflectance"):
         note(key, GENERATOR_DEFAULTS[key], "not in the graph: GENERATOR_DEFAULTS")
     note("solar_absorptance / thermal_emissivity",
@@ -395,4 +398,24 @@ def building_from_graph(store: Any, *, site: Site, name: str | None = None,
         openings=tuple(openings), site=site,
         ground_temperature=GENERATOR_DEFAULTS["ground_temperature"],
         ground_reflectance=GENERATOR_DEFAULTS["ground_reflectance"],
-        defaults=tuple(notes))
+        defaults=tuple(notes), north_axis=north_axis, north_axis_source=north_source)
+
+
+def _north_axis(opaque: list[tuple[dict[str, Any], SurfaceModel]],
+                record: Any) -> tuple[float, str]:
+    """EnergyPlus' Building North Axis [deg]: the true azimuth of the polygons' +y axis, from
+    the exterior walls' ``smpc:azimuth`` (true azimuths: the converter applies the IFC's
+    TrueNorth) against their polygons' normals; ``(0, why)`` when no wall states one."""
+    deltas = []
+    for f, s in opaque:
+        e = record(f)
+        if s.boundary != "outdoors" or s.kind != "wall" or e is None or e.azimuth is None:
+            continue
+        n = f["normal"]
+        deltas.append((float(e.azimuth) - math.degrees(math.atan2(n[0], n[1]))) % 360.0)
+    if not deltas:
+        return 0.0, ("no exterior wall states smpc:azimuth: the polygons' +y axis is taken as "
+                     "true north")
+    ref = deltas[0]
+    unwrapped = sorted(ref + ((d - ref + 180.0) % 360.0 - 180.0) for d in deltas)
+    return round(float(np.median(unwrapped)) % 360.0, 6), ""

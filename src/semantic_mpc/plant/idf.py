@@ -122,14 +122,16 @@ def _window_vertices(wall_vertices: tuple[tuple[float, float, float], ...], *, u
 
 def _preamble(*, name: str, site: Site, ground_temperature: float, ground_reflectance: float,
               start_local: _dt.date, end_local: _dt.date, timesteps_per_hour: int,
-              solar_distribution: str = "FullInteriorAndExterior") -> list[str]:
+              solar_distribution: str = "FullInteriorAndExterior",
+              north_axis: float = 0.0) -> list[str]:
     """The objects every generated model starts with (simulation control, algorithms, site,
     ground, run period, the always-on schedule)."""
     return [
         _obj("Version", IDF_VERSION),
         _obj("SimulationControl", "No", "No", "No", "No", "Yes", "No", 1),
         # name, north axis, terrain, loads tol, temp tol, solar distribution, max/min warm-up
-        _obj("Building", name, 0.0, "Country", 0.04, 0.4, solar_distribution, 50, 6),
+        _obj("Building", name, float(north_axis), "Country", 0.04, 0.4, solar_distribution, 50,
+             6),
         _obj("Timestep", timesteps_per_hour),
         _obj("HeatBalanceAlgorithm", "ConductionTransferFunction", 200.0),
         _obj("SurfaceConvectionAlgorithm:Inside", "TARP"),

@@ -11,16 +11,22 @@ IDF text with the same helpers as :mod:`semantic_mpc.plant.idf`, not an IDF libr
 one (eppy's bundled IDDs are older); geomeppy's surface matching is not needed where the space
 boundaries already pair the faces; the co-simulation worker and its tests stay one code path.
 
-HVAC: ``hvac="actuated"`` puts the actuated convective ``OtherEquipment``
-(:data:`~semantic_mpc.plant.idf.HVAC_OBJECT`) and the actuated gains
-(:data:`~semantic_mpc.plant.idf.GAINS_OBJECT`) in the controlled zone; the other zones are
-held by ideal loads between ``other_setpoints`` (``other_zones="ideal"``) or float
-(``"free"``). ``hvac="ideal"`` (ASHRAE 140 runs) gives every zone ideal loads.
+HVAC: ``hvac="actuated"`` puts an actuated convective ``OtherEquipment`` and an actuated
+internal-gains ``OtherEquipment`` in every zone of ``actuated`` (default: the building's
+controlled zone; object names from :func:`actuator_objects`: one zone keeps
+:data:`~semantic_mpc.plant.idf.HVAC_OBJECT` / :data:`~semantic_mpc.plant.idf.GAINS_OBJECT`);
+the other zones are held by ideal loads between ``other_setpoints`` (``other_zones="ideal"``)
+or float (``"free"``). ``hvac="ideal"`` (ASHRAE 140 runs) gives every zone ideal loads.
+
+Every value written here that the graph does not hold is listed by :func:`idf_assumptions`
+(the plants add it to the building's own defaults).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+from collections.abc import Sequence
+from typing import Any
 
 from semantic_mpc.buildings.multizone import MultiZoneBuilding
 from semantic_mpc.errors import ValidationError
@@ -36,17 +42,39 @@ from semantic_mpc.plant.idf import (
     _vertices,
 )
 
-__all__ = ["graph_idf"]
+__all__ = ["actuator_objects", "graph_idf", "idf_assumptions"]
 
 _KINDS = {"wall": "Wall", "roof": "Roof", "ceiling": "Ceiling", "floor": "Floor"}
+
+
+def actuator_objects(zones: Sequence[str]) -> list[tuple[str, str]]:
+    """``(hvac_object, gains_object)`` names per actuated EnergyPlus zone: a single zone keeps
+    :data:`HVAC_OBJECT` / :data:`GAINS_OBJECT` (the single-zone plant's names)."""
+    if len(zones) == 1:
+        return [(HVAC_OBJECT, GAINS_OBJECT)]
+    return [(f"SMPC HVAC {z}", f"SMPC GAINS {z}") for z in zones]
+
+
+def _actuated(building: MultiZoneBuilding, actuated: Sequence[str] | None) -> list[str]:
+    names = [building.zone_name] if actuated is None else list(actuated)
+    known = {z.name for z in building.zones}
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise ValidationError(f"actuated: {bad[0]!r} is not an EnergyPlus zone of "
+                              f"{building.name!r}; zones: {', '.join(sorted(known))}")
+    if len(set(names)) != len(names) or not names:
+        raise ValidationError(f"actuated: expected distinct zones, got {names}")
+    return names
 
 
 def graph_idf(building: MultiZoneBuilding, *, start_local: _dt.date, end_local: _dt.date,
               timesteps_per_hour: int = 12, hvac: str = "actuated",
               heating_setpoint: float = 20.0, cooling_setpoint: float = 27.0,
               other_zones: str = "ideal", other_setpoints: tuple[float, float] = (20.0, 26.0),
-              radiative_fraction: float | None = None, output_sqlite: bool = False) -> str:
-    """Return the IDF text of ``building`` (see the module docstring)."""
+              radiative_fraction: float | None = None, output_sqlite: bool = False,
+              actuated: Sequence[str] | None = None) -> str:
+    """Return the IDF text of ``building`` (see the module docstring); ``actuated`` the
+    EnergyPlus names of the zones with actuated HVAC and gains (``hvac="actuated"``)."""
     if timesteps_per_hour not in ENERGYPLUS_TIMESTEPS:
         raise ValidationError(
             f"dt: EnergyPlus needs 3600/dt in {ENERGYPLUS_TIMESTEPS}, got {timesteps_per_hour}")
@@ -55,7 +83,8 @@ def graph_idf(building: MultiZoneBuilding, *, start_local: _dt.date, end_local: 
     if other_zones not in ("ideal", "free"):
         raise ValidationError(f"other_zones: expected 'ideal' or 'free', got {other_zones!r}")
     b = building
-    controlled = b.zone_name
+    act = _actuated(b, actuated) if hvac == "actuated" else []
+    objects = dict(zip(act, actuator_objects(act), strict=True))
     rad = b.internal_gains_radiative_fraction if radiative_fraction is None else \
         radiative_fraction
     single = len(b.zones) == 1
@@ -66,7 +95,8 @@ def graph_idf(building: MultiZoneBuilding, *, start_local: _dt.date, end_local: 
                    ground_reflectance=b.ground_reflectance, start_local=start_local,
                    end_local=end_local, timesteps_per_hour=timesteps_per_hour,
                    # interzone geometry from boundaries need not close each zone exactly
-                   solar_distribution="FullInteriorAndExterior" if single else "FullExterior"),
+                   solar_distribution="FullInteriorAndExterior" if single else "FullExterior",
+                   north_axis=b.north_axis),
     ]
     for z in b.zones:
         parts.append(_obj("Zone", z.name, 0.0, 0.0, 0.0, 0.0, 1, 1, None, z.volume, z.floor_area))
@@ -122,15 +152,15 @@ def graph_idf(building: MultiZoneBuilding, *, start_local: _dt.date, end_local: 
         parts.append(_obj("ZoneInfiltration:DesignFlowRate", f"{z.name} infiltration", z.name,
                           "SMPC Always On", "AirChanges/Hour", None, None, None,
                           float(z.infiltration_ach), 1.0, 0.0, 0.0, 0.0))
-        gains = GAINS_OBJECT if z.name == controlled else f"{z.name} gains"
+        gains = objects[z.name][1] if z.name in objects else f"{z.name} gains"
         parts.append(_obj("OtherEquipment", gains, "None", z.name, "SMPC Always On",
                           "EquipmentLevel", float(z.internal_gains), None, None, 0.0,
                           float(rad), 0.0, 0.0, "InternalGains"))
     parts.append(_obj("Output:Variable", "*", "Zone Mean Air Temperature", "Hourly"))
     ideal = [z.name for z in b.zones] if hvac == "ideal" else (
-        [z.name for z in b.zones if z.name != controlled] if other_zones == "ideal" else [])
-    if hvac == "actuated":
-        parts.append(_obj("OtherEquipment", HVAC_OBJECT, "None", controlled, "SMPC Always On",
+        [z.name for z in b.zones if z.name not in objects] if other_zones == "ideal" else [])
+    for zone, (hvac_object, _) in objects.items():
+        parts.append(_obj("OtherEquipment", hvac_object, "None", zone, "SMPC Always On",
                           "EquipmentLevel", 0.0, None, None, 0.0, 0.0, 0.0, 0.0, "HVAC"))
     if ideal:
         heat, cool = ((heating_setpoint, cooling_setpoint) if hvac == "ideal"
@@ -145,3 +175,72 @@ def graph_idf(building: MultiZoneBuilding, *, start_local: _dt.date, end_local: 
     if output_sqlite:
         parts.append(_obj("Output:SQLite", "Simple"))
     return "\n".join(parts)
+
+
+def _where(name: str, element: str = "") -> str:
+    return f"{name} ({element})" if element else name
+
+
+def idf_assumptions(building: MultiZoneBuilding, *, actuated: Sequence[str] = (),
+                    other_zones: str = "ideal",
+                    other_setpoints: tuple[float, float] = (20.0, 26.0),
+                    radiative_fraction: float | None = None,
+                    internal_gains: str = "actuated") -> list[dict[str, Any]]:
+    """What :func:`graph_idf` writes that the graph does not state, as ``{"what", "where",
+    "value", "why"}`` records (the building reader's own defaults are in
+    ``building.defaults``)."""
+    b = building
+    out: list[dict[str, Any]] = []
+
+    def add(what: str, where: str, value: Any, why: str) -> None:
+        out.append({"what": what, "where": where, "value": value, "why": why})
+
+    rad = b.internal_gains_radiative_fraction if radiative_fraction is None else \
+        radiative_fraction
+    for o in b.openings:
+        if o.kind == "window" and o.visible_transmittance is None:
+            add("visible_transmittance", _where(o.name, o.element), float(o.g_value),
+                "the graph states no visible transmittance: the g-value (it only matters for "
+                "daylighting, which the model does not simulate)")
+    windows = [o for o in b.openings if o.kind == "window"]
+    if windows:
+        add("window model", f"all {len(windows)} windows",
+            "WindowMaterial:SimpleGlazingSystem over the whole opening, no frame or divider",
+            "the graph holds the window's overall U- and g-value, no pane, gas or frame data")
+    if b.north_axis_source:
+        add("north axis", "building", float(b.north_axis), b.north_axis_source)
+    add("internal gains radiative fraction", "every zone's gains", float(rad),
+        "not in the graph: the ASHRAE 140 cases' 60 % radiative (140-2020 5.2.1.7), "
+        "MultiZoneBuilding.internal_gains_radiative_fraction")
+    gains = {z.internal_gains for z in b.zones if z.name not in set(actuated)}
+    if gains:
+        add("internal gains of the zones not actuated", ", ".join(
+            z.label or z.name for z in b.zones if z.name not in set(actuated)),
+            sorted(gains)[0] if len(gains) == 1 else sorted(gains),
+            "constant [W] (plant option gains_w; 0 = none)")
+    if actuated:
+        add("internal gains of the actuated zones when the step gives none", ", ".join(
+            actuated), sorted({z.internal_gains for z in b.zones if z.name in set(actuated)}),
+            "constant [W] (plant option gains_w)" + (
+                "; step(q_int=...) sets them per step" if internal_gains == "actuated" else ""))
+        others = [z.label or z.name for z in b.zones if z.name not in set(actuated)]
+        if others:
+            add("zones without a controller", ", ".join(others),
+                f"ideal loads between {other_setpoints[0]:g} and {other_setpoints[1]:g} degC"
+                if other_zones == "ideal" else "free floating",
+                "plant options other_zones / other_setpoints")
+    add("infiltration model", "every zone",
+        "ZoneInfiltration:DesignFlowRate, constant air changes (coefficients 1, 0, 0, 0)",
+        "the graph states an air-change rate only: no wind or temperature dependence")
+    add("surface model", "every opaque surface",
+        "roughness Rough; TARP inside and DOE-2 outside convection; view factor to ground "
+        "0.5 for walls; conduction transfer functions",
+        "not in the graph: EnergyPlus' defaults and the BESTEST inputs' choices "
+        "(plant.idf)")
+    add("solar distribution", "building",
+        "FullInteriorAndExterior" if len(b.zones) == 1 else "FullExterior",
+        "multi-zone boundary geometry need not close each zone exactly, which "
+        "FullInteriorAndExterior requires; FullExterior puts the transmitted beam on the "
+        "floor")
+    add("terrain", "site", "Country", "not in the graph: open country wind profile")
+    return out

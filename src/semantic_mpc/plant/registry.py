@@ -11,7 +11,10 @@ model)::
 
 ``factory(options, *, start, end, dt, context)`` gets the parsed options, the plant's period
 (UTC, ``dt`` in s) and a :class:`PlantContext` (the zone's controller setup, the building the
-graph was made from, the folder relative paths are taken from). Built-in kinds:
+graph was made from, the folder relative paths are taken from). A kind that can emulate
+several controlled zones at once also registers a ``zones_factory(options, *, zones, start,
+end, dt, context)`` returning a :class:`~semantic_mpc.plant.base.MultiZonePlant`
+(:func:`make_zones_plant`; today ``energyplus-graph``). Built-in kinds:
 
 - ``energyplus``: EnergyPlus BESTEST case (:class:`~semantic_mpc.plant.energyplus.EnergyPlusPlant`)
 - ``rc``: the reference multi-node RC plant (:class:`~semantic_mpc.plant.rc.ReferenceRCPlant`)
@@ -23,7 +26,7 @@ graph was made from, the folder relative paths are taken from). Built-in kinds:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,13 +34,14 @@ from typing import Any, Protocol
 import pandas as pd
 
 from semantic_mpc.errors import ConfigError
-from semantic_mpc.plant.base import Plant
+from semantic_mpc.plant.base import MultiZonePlant, Plant
 
 __all__ = [
     "OptionReader",
     "PlantContext",
     "PlantKind",
     "make_plant",
+    "make_zones_plant",
     "parse_plant_options",
     "plant_kind",
     "plant_kinds",
@@ -71,6 +75,7 @@ class PlantContext:
 
 Parser = Callable[[Mapping[str, Any], OptionReader], dict[str, Any]]
 Factory = Callable[..., Plant]
+ZonesFactory = Callable[..., MultiZonePlant]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,6 +88,8 @@ class PlantKind:
     description: str = ""
     #: the plant takes the forecast's internal gains each step ("actuated") or its own schedule
     actuated_gains: Callable[[Mapping[str, Any]], bool] = lambda options: True
+    #: builds the kind's multi-zone plant (None: the kind emulates one zone only)
+    zones_factory: ZonesFactory | None = None
 
 
 _KINDS: dict[str, PlantKind] = {}
@@ -90,14 +97,15 @@ _KINDS: dict[str, PlantKind] = {}
 
 def register_plant(name: str, *, factory: Factory, parse: Parser | None = None,
                    description: str = "",
-                   actuated_gains: Callable[[Mapping[str, Any]], bool] | None = None) -> None:
+                   actuated_gains: Callable[[Mapping[str, Any]], bool] | None = None,
+                   zones_factory: ZonesFactory | None = None) -> None:
     """Register (or replace) the plant kind ``name``."""
     if not isinstance(name, str) or not name or not name.replace("-", "").isalnum():
         raise ConfigError(f"register_plant: name: expected a word, got {name!r}")
     _KINDS[name] = PlantKind(
         name=name, factory=factory, parse=parse or (lambda table, reader: dict(table)),
         description=description,
-        actuated_gains=actuated_gains or (lambda options: True))
+        actuated_gains=actuated_gains or (lambda options: True), zones_factory=zones_factory)
 
 
 def plant_kinds() -> tuple[str, ...]:
@@ -132,6 +140,24 @@ def make_plant(kind: str, options: Mapping[str, Any], *, start: pd.Timestamp,
     """Build a plant of ``kind`` for ``[start, end)`` at ``dt`` seconds."""
     return plant_kind(kind).factory(options, start=start, end=end, dt=dt,
                                     context=context or PlantContext())
+
+
+def make_zones_plant(kind: str, options: Mapping[str, Any], *, zones: Sequence[str],
+                     start: pd.Timestamp, end: pd.Timestamp, dt: float,
+                     context: PlantContext | None = None) -> MultiZonePlant:
+    """Build the multi-zone plant of ``kind`` for ``[start, end)`` at ``dt`` seconds, every
+    zone of ``zones`` (names or IRIs as the graph / ``BuildingSetup`` knows them) actuated.
+
+    ConfigError when the kind has no multi-zone plant (naming the kinds that have one);
+    ValidationError when a listed zone is not one of the building's (naming it and them).
+    """
+    pk = plant_kind(kind)
+    if pk.zones_factory is None:
+        have = sorted(k for k, v in _KINDS.items() if v.zones_factory is not None)
+        raise ConfigError(f"plant.kind: the {kind!r} plant emulates one zone; a multi-zone "
+                          f"run needs one of {have}")
+    return pk.zones_factory(options, zones=zones, start=start, end=end, dt=dt,
+                            context=context or PlantContext())
 
 
 # --------------------------------------------------------------------------------------------
@@ -331,22 +357,38 @@ def _parse_energyplus_graph(table: Mapping[str, Any], reader: OptionReader) -> d
     return out
 
 
+def _graph_model(options: Mapping[str, Any]) -> Any:
+    """The plant's :class:`MultiZoneBuilding` from its own IFC/graph (ConfigError on bad
+    sources, naming the problem)."""
+    from semantic_mpc.errors import ValidationError
+    from semantic_mpc.plant.graph_plant import model_from_sources
+
+    try:
+        return model_from_sources(weather=options["weather"], ifc=options.get("ifc"),
+                                  spec=options.get("spec"), graph=options.get("graph"),
+                                  internal_gains=options.get("gains_w", 0.0))
+    except ValidationError as exc:
+        raise ConfigError(f"plant: {exc}") from None
+
+
+def _not_of_building(source: Any, model: Any, label: str, zone: str) -> ConfigError:
+    return ConfigError(
+        f"plant.kind: the 'energyplus-graph' plant is generated from {source} (zones "
+        f"{', '.join(z.label for z in model.zones)}), but the controller's zone "
+        f"{label!r} ({zone}) is not one of them: the KPIs would be of another building;"
+        " give the plant the IFC/graph the controller's graph was built from")
+
+
 def _energyplus_graph(options: Mapping[str, Any], *, start: pd.Timestamp, end: pd.Timestamp,
                       dt: float, context: PlantContext) -> Plant:
     """The EnergyPlus model generated from the plant's own IFC/graph; the controller's zone
     must be one of its zones (the same building), else ConfigError naming both."""
     import dataclasses
 
-    from semantic_mpc.errors import ValidationError
-    from semantic_mpc.plant.graph_plant import GraphEnergyPlusPlant, model_from_sources
+    from semantic_mpc.plant.graph_plant import GraphEnergyPlusPlant
 
     source = options.get("ifc") or options.get("graph")
-    try:
-        model = model_from_sources(weather=options["weather"], ifc=options.get("ifc"),
-                                   spec=options.get("spec"), graph=options.get("graph"),
-                                   internal_gains=options.get("gains_w", 0.0))
-    except ValidationError as exc:
-        raise ConfigError(f"plant: {exc}") from None
+    model = _graph_model(options)
     setup = context.setup
     wanted = options.get("zone")
     if setup is not None:
@@ -354,11 +396,7 @@ def _energyplus_graph(options: Mapping[str, Any], *, start: pd.Timestamp, end: p
         label = (getattr(setup, "breakdown", {}) or {}).get("zone_label") or zone
         match = [z for z in model.zones if z.iri == zone]
         if not match:
-            raise ConfigError(
-                f"plant.kind: the 'energyplus-graph' plant is generated from {source} (zones "
-                f"{', '.join(z.label for z in model.zones)}), but the controller's zone "
-                f"{label!r} ({zone}) is not one of them: the KPIs would be of another building;"
-                " give the plant the IFC/graph the controller's graph was built from")
+            raise _not_of_building(source, model, label, zone)
         if wanted is not None and wanted not in (match[0].label, match[0].iri, match[0].name):
             raise ConfigError(f"plant.zone: {wanted!r} is not the controller's zone {label!r}")
         controlled = match[0].name
@@ -375,6 +413,38 @@ def _energyplus_graph(options: Mapping[str, Any], *, start: pd.Timestamp, end: p
                                 internal_gains=options["internal_gains"],
                                 other_zones=options["other_zones"],
                                 other_setpoints=options["other_setpoints"])
+
+
+def _energyplus_graph_zones(options: Mapping[str, Any], *, zones: Sequence[str],
+                            start: pd.Timestamp, end: pd.Timestamp, dt: float,
+                            context: PlantContext) -> MultiZonePlant:
+    """The multi-zone EnergyPlus plant from the plant's own IFC/graph, every zone of ``zones``
+    actuated. With a ``BuildingSetup`` in ``context.setup``, each of its zones must be one of
+    the plant's building (else ConfigError naming both); ``plant.zone``, when given, must be
+    among ``zones``."""
+    from semantic_mpc.plant.graph_plant import GraphEnergyPlusZonesPlant, resolve_zones
+
+    source = options.get("ifc") or options.get("graph")
+    model = _graph_model(options)
+    setups = getattr(context.setup, "zones", None)
+    if setups:
+        for i, zs in enumerate(setups):
+            zone = str(getattr(zs, "zone", ""))
+            if not any(z.iri == zone for z in model.zones):
+                labels = getattr(context.setup, "labels", ()) or ()
+                raise _not_of_building(source, model, labels[i] if i < len(labels) else zone,
+                                       zone)
+    wanted = options.get("zone")
+    if wanted is not None:
+        mine = resolve_zones(model, [wanted])[0]
+        if mine not in resolve_zones(model, zones):
+            raise ConfigError(f"plant.zone: {wanted!r} is not among the controlled zones "
+                              f"{list(zones)}")
+    return GraphEnergyPlusZonesPlant(model, zones=zones, weather=options["weather"],
+                                     start=start, end=end, dt=dt,
+                                     internal_gains=options["internal_gains"],
+                                     other_zones=options["other_zones"],
+                                     other_setpoints=options["other_setpoints"])
 
 
 _FMU_KEYS = {"path", "inputs", "outputs", "parameters", "weather", "units", "interface",
@@ -491,7 +561,9 @@ def _builtins() -> None:
     _KINDS.setdefault("energyplus-graph", PlantKind(
         name="energyplus-graph", factory=_energyplus_graph, parse=_parse_energyplus_graph,
         description="EnergyPlus model generated from the building graph (IFC + spec): one zone "
-                    "per space, the controller's zone actuated", actuated_gains=standard))
+                    "per space, the controller's zone actuated (or every controlled zone: "
+                    "make_zones_plant)", actuated_gains=standard,
+        zones_factory=_energyplus_graph_zones))
     _KINDS.setdefault("fmu", PlantKind(
         name="fmu", factory=_fmu, parse=_parse_fmu,
         description="a Functional Mock-up Unit (fmpy; FMI 2.0/3.0 CS, FMI 2.0 ME)"))
