@@ -18,7 +18,7 @@ JULY = ("2018-07-02T07:00:00Z", "2018-07-04T07:00:00Z")
 def test_fleet_small_has_eight_pairs_of_one_week():
     fleet = load_fleet(ROOT / "examples" / "fleet-small.toml")
     assert len(fleet.pairs) == 8 and len(fleet.buildings) == 4
-    assert {p.controller for p in fleet.pairs} == {"mpc", "rbc-setback"}
+    assert {p.controller for p in fleet.pairs} == {"mpc", "rbc-tuned"}
     assert all(p.error is None for p in fleet.pairs)
     for b in fleet.buildings:
         e = b.experiment
@@ -26,7 +26,7 @@ def test_fleet_small_has_eight_pairs_of_one_week():
         assert (e.period.end - e.period.start).total_seconds() == 7 * 86400
         assert e.period.start.hour == 7 and e.period.start.day == 1
     assert [b.name for b in fleet.buildings] == [f"600-denver-2018-0{m}" for m in (6, 7, 8, 9)]
-    assert fleet.baseline == "rbc-setback" and fleet.retries == 2
+    assert fleet.baseline == "rbc-tuned" and fleet.retries == 2
 
 
 def test_buildings_list_subset_and_placeholders(write_fleet):

@@ -13,6 +13,7 @@ import os
 import signal
 import threading
 import time
+import urllib.request
 from pathlib import Path
 
 import duckdb
@@ -183,7 +184,15 @@ def test_interrupted_fleet_lists_pairs_not_run_and_resumes(write_fleet, tmp_path
     def stop(done: int, total: int, pair: str, status: str) -> None:
         raise KeyboardInterrupt  # Ctrl-C while the first pair reports
 
-    res = run_fleet(fleet, out, workers=1, progress=stop)
+    pages: list[tuple[int, str]] = []
+
+    def started(link: str | None, address: str) -> None:  # the dashboard link printed at start
+        assert link is not None and link.startswith("http://127.0.0.1:"), link
+        with urllib.request.urlopen(link, timeout=30) as page:  # served (bokeh is pinned)
+            pages.append((page.status, page.read().decode("utf-8", "replace")))
+
+    res = run_fleet(fleet, out, workers=1, progress=stop, on_start=started)
+    assert len(pages) == 1 and pages[0][0] == 200 and "Dask" in pages[0][1], pages[:1]
     assert res.status == "interrupted" and not res.success
     status = [r.status for r in res.pairs.values()]
     assert status.count("done") == 1 and "not run" in status
@@ -212,3 +221,37 @@ def test_unreachable_scheduler_is_named(write_fleet, tmp_path: Path):
     with pytest.raises(ConfigError, match=rf"--scheduler: cannot reach the Dask scheduler at "
                                           rf"'tcp://127.0.0.1:{port}'"):
         run_fleet(load_fleet(cfg), tmp_path / "out", scheduler=f"tcp://127.0.0.1:{port}")
+
+
+def test_tuned_baseline_searches_in_its_task_like_run(write_fleet, tmp_path: Path):
+    """``rbc-tuned`` in a fleet: its margin search runs inside the pair's task and finds what
+    ``semantic-mpc run`` finds; a re-run of the task (its worker died) takes the saved search."""
+    from semantic_mpc.fleet.run import prepare_pairs, run_pair
+
+    day = ("2018-07-02T07:00:00Z", "2018-07-03T07:00:00Z")
+    text = fleet_text(building("house", *day, controllers=["rbc-tuned"]))
+    cfg = write_fleet(text.replace("[controllers.rbc-setback]", "[controllers.rbc-tuned]")
+                      .replace("seed = 1\n", "seed = 1\nbaseline = \"rbc-tuned\"\n", 1))
+    jobs, errors = prepare_pairs(load_fleet(cfg), tmp_path / "fleet")
+    assert not errors and list(jobs) == ["house__rbc-tuned"]
+    got = run_pair(dict(jobs["house__rbc-tuned"]))
+    assert got.success, got.message
+    tuning = got.kpis.extra["tuning"]
+    assert tuning["status"] in ("done", "not-reached") and len(tuning["trials"]) >= 2
+
+    exp = tmp_path / "e.toml"
+    exp.write_text(EXPERIMENT.replace(JULY[1], day[1]).replace(
+        "[controllers.mpc]\n[controllers.rbc-setback]", "[controllers.rbc-tuned]"),
+        encoding="utf-8")
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["run", "--config", str(exp), "--out", str(tmp_path / "run"),
+                     "--workers", "1", "--json"]) == 0
+    ref = json.loads((tmp_path / "run" / "runs" / "rbc-tuned" / "kpis.json").read_text())
+    want = json.loads((tmp_path / "run" / "kpis.json").read_text())["tuning"]["rbc-tuned"]
+    assert (tuning["margin_lower"], tuning["margin_upper"], tuning["trials"]) == (
+        want["margin_lower"], want["margin_upper"], want["trials"])
+    kp = {k: v for k, v in _numbers(got.kpis.to_dict()).items() if k != "extra"}
+    assert kp == {k: ref[k] for k in kp}
+    # the task again (as after a lost worker): complete, and the search is not run again
+    again = run_pair(dict(jobs["house__rbc-tuned"]))
+    assert again.resumed_from == 288 and again.kpis.extra["tuning"]["cached"] is True

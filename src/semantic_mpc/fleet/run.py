@@ -65,9 +65,27 @@ def run_pair(job: dict[str, Any]) -> RunResult:
 
 
 def _closed_loop(job: dict[str, Any]) -> RunResult:
-    from semantic_mpc.loop.closed_loop import run_closed_loop
+    import dataclasses
 
-    return run_closed_loop(**job)
+    from semantic_mpc.loop.closed_loop import run_closed_loop
+    from semantic_mpc.loop.tuning import tune_rbc, with_margins
+
+    if not job.pop("tune", False):
+        return run_closed_loop(**job)
+    # rbc-tuned: its margin search first, in this task (trials and result in the pair's run
+    # folder: a task re-run after its worker died takes the saved result, not a new search)
+    c = job["controller"]
+    t = tune_rbc(controller=c, setup=job["setup"], plant=job["plant"], start=job["start"],
+                 end=job["end"], out=Path(job["out"]), seed=job["seed"],
+                 sensor_noise=job["sensor_noise"], warmup=job["warmup"], faults=job["faults"],
+                 building=job["building"], data_dir=job["data_dir"])
+    if not t.success:
+        return RunResult(status="failed", success=False, message=t.message, controller=c.name)
+    run = run_closed_loop(**{**job, "controller": with_margins(c, t)})
+    if run.kpis is not None:  # the search's record travels with the KPIs, as in `run`
+        run.kpis = dataclasses.replace(run.kpis, extra={**run.kpis.extra,
+                                                        "tuning": t.to_dict()})
+    return run
 
 
 def prepare_pairs(fleet: Fleet, out: Path) -> tuple[dict[str, dict[str, Any]],
@@ -137,11 +155,6 @@ def prepare_pairs(fleet: Fleet, out: Path) -> tuple[dict[str, dict[str, Any]],
             errors[p.id] = f"{p.name}: {fleet.building(p.building).name}: {exc}"
             continue
         c = p.config
-        if getattr(c.options, "tune", False):  # rbc-tuned's search is an experiment's step
-            errors[p.id] = (f"{p.name}: a tuned RBC (tune = true) searches its margins in "
-                            "`semantic-mpc run`, not in a fleet; give band_margin_lower / "
-                            "band_margin_upper (a run's kpis.json, \"tuning\") instead")
-            continue
         jobs[p.id] = {
             "pair_name": p.name,
             "setup": c.options.apply(s) if c.family == "mpc" else s,
@@ -152,6 +165,7 @@ def prepare_pairs(fleet: Fleet, out: Path) -> tuple[dict[str, dict[str, Any]],
             "warmup": exp.period.warmup, "building": exp.building,
             "checkpoint_every": max(1, int(round(fleet.checkpoint_every_h * 3600.0
                                                  / s.dt))),
+            "tune": bool(getattr(c.options, "tune", False)),  # rbc-tuned: search, then run
         }
     return jobs, errors
 

@@ -22,7 +22,7 @@ from semantic_mpc.errors import ConfigError, SemanticMPCError
 from semantic_mpc.loop.closed_loop import ProgressCallback, RunResult, run_closed_loop
 from semantic_mpc.loop.experiment import ControllerConfig, Experiment
 from semantic_mpc.loop.kpi import KPIs
-from semantic_mpc.loop.tuning import TuningResult
+from semantic_mpc.loop.tuning import TuningResult, with_margins
 
 __all__ = [
     "ExperimentResult",
@@ -268,10 +268,7 @@ def run_experiment(
                 runs[c.name] = RunResult(status="failed", success=False, message=t.message,
                                          controller=c.name)
                 continue
-            c = chosen[i] = dataclasses.replace(c, options=dataclasses.replace(
-                c.options, config=dataclasses.replace(
-                    c.options.config, band_margin_lower=t.margin_lower,
-                    band_margin_upper=t.margin_upper)))
+            c = chosen[i] = with_margins(c, t)
         jobs.append({
             "setup": _setup_for(c, setups), "controller": c, "plant": exp.plant,
             "timeseries": store_url_for(ts_url, c.name), "start": exp.period.start,

@@ -63,6 +63,7 @@ __all__ = [
     "search_margins",
     "tune_rbc",
     "tuning_key",
+    "with_margins",
 ]
 
 log = logging.getLogger(__name__)
@@ -239,6 +240,14 @@ def _trial(job: dict[str, Any]) -> Any:
     from semantic_mpc.loop.closed_loop import run_closed_loop
 
     return run_closed_loop(**job)
+
+
+def with_margins(controller: Any, res: TuningResult) -> Any:
+    """``controller`` (a tuned RBC's ControllerConfig) with the margins ``res`` found."""
+    o = controller.options
+    return dataclasses.replace(controller, options=dataclasses.replace(
+        o, config=dataclasses.replace(o.config, band_margin_lower=res.margin_lower,
+                                      band_margin_upper=res.margin_upper)))
 
 
 def tune_rbc(*, controller: Any, setup: Any, plant: Any, start: Any, end: Any, out: Path,
