@@ -73,12 +73,14 @@ _WEEKDAYS = {"mon": TIME.Monday, "tue": TIME.Tuesday, "wed": TIME.Wednesday,
              "thu": TIME.Thursday, "fri": TIME.Friday, "sat": TIME.Saturday, "sun": TIME.Sunday}
 
 _TOP = {"zone", "timeseries", "hvac", "sensor", "forecast", "tariff", "controller", "element",
-        "base", "site", "zones", "boptest"}
+        "base", "site", "zones", "boptest", "building"}
 _ZONE = {"name", "infiltration_ach", "occupancy", "comfort"}
 #: keys of a [[zones]] block: what a [zone] table and the per-zone tables hold, plus the match
 _ZONES = {"match", "storey", "infiltration_ach", "occupancy", "comfort", "hvac", "sensor",
           "forecast", "controller", "element"}
 _SITE = {"time_zone"}
+#: [building]: facts of the building that holds the zone(s) (one per spec)
+_BUILDING = {"power_limit"}
 _COMFORT = {"occupied", "unoccupied", "hours", "weekdays"}
 #: [zone] occupancy -> the occupancy profile (forecast source) it stands for
 OCCUPANCY_PROFILES = {"office": "din16798-office", "residential": "din16798-residential"}
@@ -365,7 +367,8 @@ def spec_to_graph(data: dict[str, Any], *, file: str = "<spec>",
         raise ConfigError(f"{file}: base: expected an absolute IRI namespace such as "
                           f"'https://example.org/building/', got {base_iri!r}")
     if "zones" in data:
-        extra = sorted(set(data) - {"zones", "timeseries", "tariff", "site", "base", "forecast"})
+        extra = sorted(set(data) - {"zones", "timeseries", "tariff", "site", "base", "forecast",
+                                    "building"})
         if extra:
             raise ConfigError(f"{file}: {extra[0]}: with [[zones]] blocks, per-zone tables go "
                               "inside the blocks")
@@ -385,6 +388,10 @@ def spec_to_graph(data: dict[str, Any], *, file: str = "<spec>",
                                          if k in data}
             site_only["zone"] = {"name": blocks[0][0]["zone"]["name"]}
             graph += _one_zone(site_only, file=file, ifc=ifc, base_iri=base_iri)
+        if "building" in data:
+            ctx = _Ctx(file, graph, ifc, base_iri)
+            _building_facts(ctx, [URIRef(sub["zone"]["name"]) for sub, _ in blocks],
+                            data["building"])
         return graph
     return _one_zone(data, file=file, ifc=ifc, base_iri=base_iri)
 
@@ -452,6 +459,35 @@ def _site_facts(ctx: _Ctx, site: URIRef | None, value: Any) -> None:
         ctx.g.add((site, SMPC.timeZone, Literal(str(tz), datatype=XSD.string)))
 
 
+def _building_facts(ctx: _Ctx, zones: list[URIRef], value: Any) -> None:
+    """``[building] power_limit = { value = 6000, unit = "W" }`` -> ``smpc:powerLimit`` [W,
+    xsd:double] on the ``bot:Building`` above the spec's zone(s): the building's total
+    purchased power that a multi-zone controller keeps to at every step."""
+    b = ctx.keys(value, _BUILDING, "building")
+    if "power_limit" not in b:
+        return
+    watts, unit = ctx.quantity(b["power_limit"], "building.power_limit", _POWER_UNITS)
+    watts *= _POWER_UNITS[unit]
+    if not (math.isfinite(watts) and watts > 0):
+        raise ctx.err("building.power_limit.value", f"expected a positive power, got {watts!r}")
+    pool = ctx.ifc if ctx.ifc is not None else ctx.g
+    found: set[URIRef] = set()
+    for zone in zones:
+        for st in set(pool.subjects(BOT.hasSpace, zone)) | set(pool.subjects(BOT.containsZone,
+                                                                             zone)):
+            found |= {bd for bd in pool.subjects(BOT.hasStorey, st) if isinstance(bd, URIRef)}
+            if isinstance(st, URIRef) and (st, RDF.type, BOT.Building) in pool:
+                found.add(st)  # a building that holds the zone itself
+    if not found:
+        raise ctx.err("building.power_limit", "the zone is in no bot:Building of the graph "
+                                              "(build the graph from an IFC with an IfcBuilding)")
+    if len(found) > 1:
+        raise ctx.err("building.power_limit", f"the spec's zones lie in several buildings "
+                                              f"({', '.join(sorted(found))}); one spec per "
+                                              "building")
+    ctx.g.add((found.pop(), SMPC.powerLimit, _dbl(watts)))
+
+
 def _one_zone(data: dict[str, Any], *, file: str, ifc: rdflib.Graph | None,
               base_iri: str) -> rdflib.Graph:
     graph = rdflib.Graph()
@@ -467,6 +503,8 @@ def _one_zone(data: dict[str, Any], *, file: str, ifc: rdflib.Graph | None,
         graph.add((zone, SMPC.infiltrationAirChangeRate, _dbl(value)))
     if "site" in data:
         _site_facts(ctx, site, data["site"])
+    if "building" in data:
+        _building_facts(ctx, [zone], data["building"])
     if "comfort" in zone_t:
         _comfort(ctx, zone, zone_t["comfort"], "zone.comfort")
     if "occupancy" in zone_t:

@@ -122,7 +122,8 @@ NUMERIC_PROPERTIES = frozenset(URIRef(x) for x in (
     *(_S + p for p in ("arealHeatCapacity", "azimuth", "tilt", "infiltrationAirChangeRate",
                        "layerIndex", "triggerThreshold", "slackPenaltyLower",
                        "slackPenaltyUpper", "backOff", "backOffLower", "backOffUpper",
-                       "backOffQuantile", "movePenalty", "pricePerKilowattHour", "startHour", "endHour")),
+                       "backOffQuantile", "movePenalty", "pricePerKilowattHour", "startHour", "endHour",
+                       "powerLimit")),
     "http://qudt.org/schema/qudt/numericValue",
     "http://www.w3.org/2006/time#numericDuration"))
 
