@@ -50,6 +50,7 @@ __all__ = [
     "open_timeseries_store",
     "validate_graph",
     # integration and forecasts
+    "building_setup",
     "controller_setup",
     "forecast_for",
     # control
@@ -103,6 +104,7 @@ _LAZY: dict[str, str] = {
     "validate_graph": "semantic_mpc.graph.validate",
     "open_timeseries_store": "semantic_mpc.timeseries",
     "controller_setup": "semantic_mpc.integration.setup",
+    "building_setup": "semantic_mpc.integration.multizone",
     "forecast_for": "semantic_mpc.forecast.service",
     "ControllerSetup": "semantic_mpc.control.setup",
     "Theta": "semantic_mpc.control.setup",
@@ -146,6 +148,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from semantic_mpc.forecast.service import forecast as forecast_for
     from semantic_mpc.graph.store import open_graph_store
     from semantic_mpc.graph.validate import validate_graph
+    from semantic_mpc.integration.multizone import building_setup
     from semantic_mpc.integration.setup import controller_setup
     from semantic_mpc.loop.closed_loop import run_closed_loop
     from semantic_mpc.loop.experiment import load_experiment
