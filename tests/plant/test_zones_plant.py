@@ -211,3 +211,31 @@ def test_registry_refuses_a_single_zone_kind_and_another_building(
                                           r"of them: the KPIs would be of another building"):
         make_zones_plant("energyplus-graph", opts, zones=[_Setup.zone], start=START, end=END,
                          dt=DT, context=PlantContext(setup=_Building()))
+
+
+def test_the_zones_of_building_setup_drive_the_plant(shared_data: Path, stuttgart: Path) -> None:
+    """graph -> ``building_setup`` -> ``make_zones_plant(zones=[s.zone ...])``: the plant's
+    zones are the controllers' (IRIs), in the LP's order."""
+    from semantic_mpc.bim.build import build_graph
+    from semantic_mpc.graph.store import open_graph_store
+    from semantic_mpc.integration.multizone import building_setup
+
+    ifc = shared_data / "ifc" / "AC20-FZK-Haus_with_SB55.ifc"
+    spec = EXAMPLES / "fzk-haus" / "spec-sb55.toml"
+    store = open_graph_store("oxigraph::memory:")
+    try:
+        store.load(build_graph(ifc=ifc, spec=spec))
+        building = building_setup(store)
+    finally:
+        store.close()
+    zones = [s.zone for s in building.zones]
+    opts = {"weather": stuttgart, "ifc": ifc, "spec": spec, "other_zones": "ideal",
+            "other_setpoints": (20.0, 26.0), "internal_gains": "actuated", "gains_w": 0.0}
+    plant = make_zones_plant("energyplus-graph", opts, zones=zones, start=START,
+                             end=START + pd.Timedelta(hours=2), dt=DT,
+                             context=PlantContext(setup=building))
+    assert plant.zones == tuple(zones)
+    labels = [z.label for z in plant.zone_models]  # type: ignore[attr-defined]
+    assert labels == list(building.labels)
+    out = _run(plant, [[1000.0 * (i + 1) for i in range(len(zones))]] * 8)
+    assert out[-1].q_hvac == tuple(1000.0 * (i + 1) for i in range(len(zones)))
