@@ -78,9 +78,10 @@ def test_heat_into_one_zone_raises_it_most_and_its_neighbours_a_little(
     for i, z in enumerate(sb55.zones):
         if i == 1:
             continue
-        assert rise[i] < 0.25 * rise[1], (z.label, rise)
+        assert rise[i] < 0.1 * rise[1], (z.label, rise)  # measured: 14.3 K vs <= 0.55 K
         if z.name in neighbours:
-            assert rise[i] > 0.01, (z.label, rise)
+            assert rise[i] > 0.0, (z.label, rise)
+    assert max(rise[i] for i in (0, 2, 3)) > 0.1
     assert (t1[1:, 1] >= t0[1:, 1] - 1e-9).all()  # heating never cools the room
 
 
