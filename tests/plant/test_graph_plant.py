@@ -177,3 +177,9 @@ def test_cli_graph_model_lists_the_defaults(shared_data: Path, capsys: pytest.Ca
     keys = {(d["element"], d.get("layer"), d["property"], repr(d["value"]))
             for d in out["defaults"]}
     assert len(out["defaults"]) == len(keys)
+    # the plant's records: the reader's defaults plus the IDF writer's assumptions
+    assumed = {(d["what"], d["where"].split(" (")[0]) for d in out["assumed"]}
+    assert ("massDensity of layer 0 (Stahlbeton 65690)", "Bodenplatte") in assumed
+    assert ("ground_temperature", "building") in assumed
+    assert {"window model", "infiltration model"} <= {w for w, _ in assumed}
+    assert out["north_axis"] == pytest.approx(310.0)  # FZK-Haus' TrueNorth (0.766, 0.643)

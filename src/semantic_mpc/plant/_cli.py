@@ -30,7 +30,11 @@ def _cmd_graph_model(args: argparse.Namespace) -> int:
     import datetime as _dt
     import json
 
-    from semantic_mpc.plant.graph_plant import annual_ideal_loads, model_from_sources
+    from semantic_mpc.plant.graph_plant import (
+        annual_ideal_loads,
+        model_from_sources,
+        plant_defaults,
+    )
     from semantic_mpc.plant.idf_graph import graph_idf
 
     model = model_from_sources(weather=args.weather, ifc=args.ifc, spec=args.spec,
@@ -45,7 +49,10 @@ def _cmd_graph_model(args: argparse.Namespace) -> int:
                      for b in ("outdoors", "ground", "zone", "adiabatic")},
         "openings": {k: sum(1 for o in model.openings if o.kind == k)
                      for k in ("window", "door")},
+        "north_axis": model.north_axis,
         "defaults": list(model.defaults),
+        # what the plant with every zone actuated lists in plant.defaults (and the run's report)
+        "assumed": list(plant_defaults(model, actuated=[z.name for z in model.zones])),
     }
     if args.idf is not None:
         args.idf.write_text(graph_idf(model, start_local=_dt.date(2019, 1, 1),
@@ -61,10 +68,9 @@ def _cmd_graph_model(args: argparse.Namespace) -> int:
           f"{out['openings']}, site {model.site.name}")
     for z in out["zones"]:
         print(f"  zone {z['label']}: {z['floor_area']:.2f} m2, {z['volume']:.2f} m3")
-    print(f"defaults ({len(model.defaults)}):")
-    for d in model.defaults:
-        who = d.get("label") or d.get("element") or "building"
-        print(f"  {who}: {d['property']} = {d['value']} ({d['source']})")
+    print(f"assumed ({len(out['assumed'])}; the plant's defaults, every zone actuated):")
+    for d in out["assumed"]:
+        print(f"  {d['where']}: {d['what']} = {d['value']} ({d['why']})")
     if "annual" in out:
         print(f"annual ideal loads: heating {out['annual']['heating_mwh']:.3f} MWh, cooling "
               f"{out['annual']['cooling_mwh']:.3f} MWh ({out['annual']['wall_s']:.1f} s)")
