@@ -87,6 +87,9 @@ class Window:
     t_amb: np.ndarray
     solar: np.ndarray
     q_int: np.ndarray
+    #: (n,) heat [W] the zone air received over each step besides its actuators' (in a
+    #: building: the flows from the neighbouring zones through the interzone couplings)
+    q_extra: np.ndarray | None = None
 
 
 class History(Protocol):
@@ -300,6 +303,9 @@ class MPCController:
         self.n_si_failures = 0
         self.n_solver_failures = 0
         self.n_fallback = 0
+        #: heat [W] the zone air receives besides its actuators' over the coming step, in the
+        #: one-step prediction (a building's controller sets the interzone flows; 0 alone)
+        self.q_extra = 0.0
 
     # -- model helpers ---------------------------------------------------------------------
     def _theta3(self) -> np.ndarray:
@@ -343,7 +349,8 @@ class MPCController:
 
     def _predict1(self, t0: float, u: np.ndarray, now: Disturbance) -> float:
         d, th = self._disc, self.theta
-        q = float(self.gain @ u) + now.q_int * self.setup.floor_area + th[2] * now.solar
+        q = (float(self.gain @ u) + self.q_extra + now.q_int * self.setup.floor_area
+             + th[2] * now.solar)
         return d.a * t0 + d.b * (now.t_amb / th[0] + q)
 
     def _rmse(self) -> float:
@@ -361,7 +368,8 @@ class MPCController:
         if bad:  # faulty readings stay out of the identification
             t_zone = t_zone.copy()
             t_zone[bad] = np.nan
-        q_hvac = np.append(w.u @ self.gain, 0.0)  # the last sample's inputs are unused
+        q = w.u @ self.gain if w.q_extra is None else w.u @ self.gain + w.q_extra
+        q_hvac = np.append(q, 0.0)  # the last sample's inputs are unused
 
         def pad(x: np.ndarray) -> np.ndarray:
             return np.append(x, x[-1] if len(x) else 0.0)
@@ -418,6 +426,33 @@ class MPCController:
         if now is None:
             now = Disturbance(t_amb=float(horizon.t_amb[0]), solar=float(horizon.solar[0]),
                               q_int=float(horizon.q_int[0]))
+        out, good = self.begin_step(k=k, time=time, t_zone=t_zone, now=now, history=history)
+        if good is None:  # no usable reading: decided by the fallback chain
+            return out
+        t_zone = good
+        why = ""
+        # 3. the MPC from the measurement
+        try:
+            res = self.mpc.solve(t_zone0=t_zone, t_amb=horizon.t_amb, solar=horizon.solar,
+                                 q_int=horizon.q_int, price=horizon.price,
+                                 t_lower=horizon.t_lower, t_upper=horizon.t_upper,
+                                 theta=None if self.kf is not None else self.theta,
+                                 x0=None if self.kf is None else self.kf.x,
+                                 u_prev=self._last_u if self.mpc.options.move_penalty > 0
+                                 else None)
+        except ValidationError as exc:  # an implausible forecast: a fault like a failed solve
+            res = None
+            why = str(exc)
+        return self.end_step(k=k, time=time, t_zone=t_zone, out=out, res=res, why=why,
+                             now=now, horizon=horizon)
+
+    def begin_step(self, *, k: int, time: datetime, t_zone: float, now: Disturbance,
+                   history: History | None) -> tuple[ControlDecision, float | None]:
+        """The step up to the solve: the reading checked, the one-step error recorded, the
+        filter corrected, the identification decided. Returns the decision so far and the
+        good reading, or (the fallback's decision, None) when there is no usable reading.
+        :meth:`step` is ``begin_step``, the solve, :meth:`end_step`; a building's controller
+        calls the two around its one LP for all zones."""
         out = ControlDecision(u=np.zeros(len(self.gain)))
         reading = t_zone
         chk = self.guard.check(k, reading, predicted=self._pred_next, spread=self._rmse())
@@ -439,7 +474,7 @@ class MPCController:
             out.theta = (float(self.theta[0]), float(self.theta[1]), float(self.theta[2]))
             self._last_u = out.u
             self._last_now = now
-            return out
+            return out, None
         t_zone = float(chk.value)
         # 1. the one-step error of the previous step (its prediction used the θ in force; not
         # after steps decided elsewhere, whose prediction ran open loop: observe())
@@ -483,18 +518,13 @@ class MPCController:
         if p.mode in ("event", "event-relative"):
             thr = p.current_threshold(k)
             out.threshold = thr if math.isfinite(thr) else math.nan
-        # 3. the MPC from the measurement
-        try:
-            res = self.mpc.solve(t_zone0=t_zone, t_amb=horizon.t_amb, solar=horizon.solar,
-                                 q_int=horizon.q_int, price=horizon.price,
-                                 t_lower=horizon.t_lower, t_upper=horizon.t_upper,
-                                 theta=None if self.kf is not None else self.theta,
-                                 x0=None if self.kf is None else self.kf.x,
-                                 u_prev=self._last_u if self.mpc.options.move_penalty > 0
-                                 else None)
-        except ValidationError as exc:  # an implausible forecast: a fault like a failed solve
-            res = None
-            why = str(exc)
+        return out, t_zone
+
+    def end_step(self, *, k: int, time: datetime, t_zone: float, out: ControlDecision,
+                 res: MPCResult | None, why: str, now: Disturbance, horizon: Horizon
+                 ) -> ControlDecision:
+        """The step after the solve (``res``; None = it raised ``why``): the command, or the
+        fallback chain when the solve failed, and the prediction of the next reading."""
         out.mpc = res
         if res is not None and res.success:
             out.solve_ms = res.total_time * 1000.0

@@ -123,6 +123,9 @@ class MPCOptions:
         replaces the prior (``backoff_lower`` / ``backoff_upper``).
     shift_basis: also shift the previous basis by one step before the warm start (fewer
         simplex iterations, but the Python-side basis copy costs more than it saves at N_c=96).
+    power_limit: a limit [W] on the purchased power of all actuators together at every step
+        (a building's connection or contract limit; ``sum_j |Q_j| u[i, j] <= power_limit``, a
+        hard row: the plan stays feasible since all-off meets it); None = no limit.
     """
 
     backoff_mode: str = "none"
@@ -141,6 +144,7 @@ class MPCOptions:
     net_opposing: bool = True
     min_count: int = 36
     shift_basis: bool = False
+    power_limit: float | None = None
 
     def __post_init__(self) -> None:
         if self.backoff_mode not in BACKOFF_MODES:
@@ -177,6 +181,11 @@ class MPCOptions:
         if self.min_count < 1:
             raise ValidationError(f"MPCOptions.min_count: expected >= 1, got "
                                   f"{self.min_count!r}")
+        if self.power_limit is not None and not (
+                isinstance(self.power_limit, int | float) and not isinstance(self.power_limit, bool)
+                and math.isfinite(self.power_limit) and self.power_limit > 0):
+            raise ValidationError(f"MPCOptions.power_limit: expected a positive power in W or "
+                                  f"None, got {self.power_limit!r}")
         if not self.time_limit > 0:
             raise ValidationError(f"MPCOptions.time_limit: expected > 0 s, got "
                                   f"{self.time_limit!r}")
@@ -233,7 +242,9 @@ class MPCResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _vector(name: str, value: Any, n: int) -> np.ndarray:
+def _vector(name: str, value: Any, n: int, kind: str | None = None) -> np.ndarray:
+    """``value`` as (n,) finite floats inside the plausible range of ``kind`` (default
+    ``name``), or a ValidationError naming ``name``."""
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.size == 1:
         arr = np.full(n, arr.item())
@@ -244,7 +255,7 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     if bad.any():
         raise ValidationError(f"{name}: non-finite value {float(arr[bad][0])!r} at index "
                               f"{int(np.flatnonzero(bad)[0])} of the forecast")
-    lo, hi = PLAUSIBLE[name]
+    lo, hi = PLAUSIBLE[kind or name]
     out = (arr < lo) | (arr > hi)
     if out.any():
         i = int(np.flatnonzero(out)[0])
@@ -374,7 +385,7 @@ def _band(name: str, value: Any, n: int, ny: int) -> np.ndarray:
     if arr.shape != (n, ny):
         raise ValidationError(f"{name}: expected shape ({n}, {ny}) for {ny} outputs, got "
                               f"{arr.shape}")
-    return np.column_stack([_vector(f"{name}[:, {o}]", arr[:, o], n) for o in range(ny)])
+    return np.column_stack([_vector(f"{name}[:, {o}]", arr[:, o], n, name) for o in range(ny)])
 
 
 def net_opposing(u: np.ndarray, gain: np.ndarray) -> np.ndarray:
@@ -514,7 +525,9 @@ class EconomicMPC:
         nmov = n_mv * m if moves else 0
         ncol = ch + n * ny + 2 * nmov
         r_lo, r_hi, r_mv = n * nx, n * nx + n * ny, n * nx + 2 * n * ny
-        nrow = r_mv + nmov
+        limit = self.options.power_limit
+        r_pl = r_mv + nmov  # the power-limit rows (one per step) follow the move rows
+        nrow = r_pl + (n if limit is not None else 0)
         model = self.model
         coeffs = self._coeffs(model)
         bg = model.b * self.gain[None, :]
@@ -532,6 +545,9 @@ class EconomicMPC:
                     if i + 1 < n_mv:
                         index.append(r_mv + (i + 1) * m + j)
                         value.append(-1.0)
+                if limit is not None and self.p_max[j] != 0.0:
+                    index.append(r_pl + i)
+                    value.append(float(self.p_max[j]))
                 starts.append(len(index))
         for i in range(n):  # x[i+1, r]: dynamics rows i (+1) and i+1 (-a), comfort rows
             for r in range(nx):
@@ -578,10 +594,11 @@ class EconomicMPC:
         lp.col_cost_ = cost
         lp.col_lower_ = lower
         lp.col_upper_ = upper
+        n_pl = nrow - r_pl
         lp.row_lower_ = np.concatenate([np.zeros(n * nx), np.full(2 * n * ny, -inf),
-                                        np.zeros(nmov)])
+                                        np.zeros(nmov), np.full(n_pl, -inf)])
         lp.row_upper_ = np.concatenate([np.zeros(n * nx), np.full(2 * n * ny, inf),
-                                        np.zeros(nmov)])
+                                        np.zeros(nmov), np.full(n_pl, float(limit or 0.0))])
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
         lp.a_matrix_.start_ = np.asarray(starts, dtype=np.int32)
         lp.a_matrix_.index_ = np.asarray(index, dtype=np.int32)
@@ -746,7 +763,7 @@ class EconomicMPC:
     def _shift_basis(self) -> None:
         """Shift the stored basis one step forward (receding horizon warm start)."""
         h = self._h
-        if self.nx != 1 or self.ny != 1 or self._moves:
+        if self.nx != 1 or self.ny != 1 or self._moves or self.options.power_limit is not None:
             return  # the shift below knows the 1R1C layout only
         basis = h.getBasis()
         if not basis.valid:
