@@ -78,6 +78,11 @@ BENCHMARKS: dict[str, str] = {
     "fleet": "semantic_mpc.fleet.bench:run",
 }
 
+#: ``semantic-mpc bench NAME --zones 1,2,4``: NAME -> "module:function" taking ``zones=[...]``
+ZONE_BENCHMARKS: dict[str, str] = {
+    "setup": "semantic_mpc.integration.bench:run_building",
+}
+
 
 def _load(spec: str) -> Callable[..., object]:
     module, _, name = spec.partition(":")
@@ -101,6 +106,22 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from semantic_mpc.errors import ConfigError
 
         raise ConfigError(f"--model: applies to 'bench si' only, not to {args.name!r}")
+    if args.zones is not None:
+        from semantic_mpc.errors import ConfigError
+
+        if args.name not in ZONE_BENCHMARKS:
+            raise ConfigError(f"--zones: applies to 'bench {' / '.join(ZONE_BENCHMARKS)}', not "
+                              f"to {args.name!r}")
+        try:
+            counts = [int(x) for x in args.zones.split(",") if x.strip()]
+        except ValueError:
+            counts = []
+        if not counts or min(counts) < 1:
+            raise ConfigError(f"--zones: expected comma-separated zone counts >= 1 such as "
+                              f"1,2,4,8, got {args.zones!r}")
+        out_z = _load(ZONE_BENCHMARKS[args.name])(zones=counts)
+        print(json.dumps(out_z) if args.json else json.dumps(out_z, indent=2))
+        return 0
     results: dict[str, object] = {}
     for name in names:
         try:
@@ -151,6 +172,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print compact JSON")
     p.add_argument("--model", choices=ZONE_MODELS, default=None,
                    help="zone model of 'bench si' (default 1r1c)")
+    p.add_argument("--zones", default=None, metavar="N,N,...",
+                   help="zone counts, e.g. 1,2,4,8,16,32: 'bench setup' times the multi-zone "
+                        "building_setup per count")
     p.set_defaults(func=_cmd_bench)
 
     wanted = _COMMANDS.get(command) if command is not None else None

@@ -144,3 +144,21 @@ def test_power_limit_spec_errors(sb55_ifc: Graph) -> None:
                          ('{ value = 5, unit = "W" }\nlimit = 3', r"building\.limit: unknown")):
         with pytest.raises(ConfigError, match=match):
             spec_to_graph(_with_limit(value), file="spec.toml", ifc=sb55_ifc)
+
+
+def test_bench_setup_zones_checks_its_building(capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench setup --zones``: a row of paper zones, interior walls coupled, θ0 unchanged."""
+    import json
+
+    from semantic_mpc.cli import main
+    from semantic_mpc.integration.bench import run_building
+
+    out = run_building(zones=[1, 3], repeats=1)
+    rows = out["results"]
+    assert [(r["zones"], r["couplings"], r["queries"]) for r in rows] == [(1, 0, 18), (3, 2, 18)]
+    assert main(["bench", "setup", "--zones", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["results"][0]["couplings"] == 1
+    assert main(["bench", "si", "--zones", "2"]) == 1
+    assert "--zones: applies to 'bench setup'" in capsys.readouterr().err
+    assert main(["bench", "setup", "--zones", "0,x"]) == 1
+    assert "--zones: expected comma-separated zone counts" in capsys.readouterr().err

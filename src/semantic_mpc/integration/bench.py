@@ -24,7 +24,7 @@ from semantic_mpc.errors import GraphError
 if TYPE_CHECKING:
     from semantic_mpc.control.setup import ControllerSetup
 
-__all__ = ["make_graph_ntriples", "run", "run_batch"]
+__all__ = ["make_building_ntriples", "make_graph_ntriples", "run", "run_batch", "run_building"]
 
 _ROOT = Path(__file__).resolve().parents[3]
 _ABOX = _ROOT / "examples" / "paper-abox.ttl"
@@ -158,3 +158,108 @@ def run_batch(*, buildings: int = 1000, sample: int = 20, seed: int = 1) -> dict
             "one_by_one_s_per_zone": single_s,
             "one_by_one_estimate_s": single_s * buildings,
             "target_setup_s": 10.0, "ok": setup_s <= 10.0}
+
+
+#: the interior wall between neighbouring zones of :func:`make_building_ntriples`: stated U
+#: [W/m2K] (with R_si + R_se = 0.17 m2K/W, like an IFC's), area [m2], areal capacity [J/m2K]
+ROW_WALL = {"u": 1.5, "area": 16.2, "kappa": 30000.0}
+
+
+def make_building_ntriples(zones: int) -> str:
+    """N-Triples of one building with ``zones`` copies of the paper's zone in a row: copy i's
+    storey in copy 0's building (on copy 0's site), an interior wall (:data:`ROW_WALL`, ``props:isExternal
+    false``) between copies i and i+1, and ``bot:adjacentZone`` between them."""
+    text = make_graph_ntriples(zones)
+    building = f"<{_BENCH_NS.format(0)}Building>"
+    for i in range(1, zones):
+        text = text.replace(f"<{_BENCH_NS.format(i)}Building>", building)
+    # one site (copy 0's, with its forecasts) holds the one building
+    has_building = "<https://w3id.org/bot#hasBuilding>"
+    text = "".join(line for line in text.splitlines(keepends=True)
+                   if has_building not in line or line.startswith(f"<{_BENCH_NS.format(0)}"))
+    ns = "https://w3id.org/semantic-mpc/bench/row#"
+    dbl = "<http://www.w3.org/2001/XMLSchema#double>"
+    bot, props = "https://w3id.org/bot#", "https://w3id.org/props#"
+    lines = []
+    for i in range(zones - 1):
+        wall = f"<{ns}Wall_{i}_{i + 1}>"
+        a, b = (f"<{_BENCH_NS.format(j)}BESTEST_case600>" for j in (i, i + 1))
+        lines += [
+            f"{wall} <http://www.w3.org/1999/02/22-rdf-syntax-ns#type> <{bot}Element> .",
+            f"{wall} <http://www.w3.org/1999/02/22-rdf-syntax-ns#type> "
+            "<https://pi.pauwel.be/voc/buildingelement#Wall> .",
+            f'{wall} <http://www.w3.org/2000/01/rdf-schema#label> "Wall_{i}_{i + 1}" .',
+            f'{wall} <{props}isExternal> "false"^^<http://www.w3.org/2001/XMLSchema#boolean> .',
+            f'{wall} <{props}area> "{ROW_WALL["area"]!r}"^^{dbl} .',
+            f'{wall} <{props}thermalTransmittance> "{ROW_WALL["u"]!r}"^^{dbl} .',
+            f'{wall} <https://w3id.org/semantic-mpc#arealHeatCapacity> '
+            f'"{ROW_WALL["kappa"]!r}"^^{dbl} .',
+            f"{a} <{bot}adjacentElement> {wall} .", f"{b} <{bot}adjacentElement> {wall} .",
+            f"{a} <{bot}adjacentZone> {b} .",
+        ]
+    return text + "\n".join(lines) + "\n"
+
+
+def _check_building(b: object, zones: int) -> None:
+    """Raise :class:`GraphError` when a building setup of :func:`make_building_ntriples` is
+    wrong: every zone the paper's (θ0's R_w without the interior walls), ``zones - 1``
+    couplings of ``U_int * A`` between neighbours."""
+    from semantic_mpc.integration.materials import SURFACE_RESISTANCE
+    from semantic_mpc.integration.multizone import R_SI_HORIZONTAL
+
+    setup = b  # BuildingSetup
+    got = len(setup.zones)  # type: ignore[attr-defined]
+    if got != zones:
+        raise GraphError(f"bench setup --zones: {got} zones set up, expected {zones}")
+    for i, z in enumerate(setup.zones):  # type: ignore[attr-defined]
+        if abs(z.theta0.r_w - 1 / 58.68) > 1e-12 or z.theta0.alpha != 4.2:
+            raise GraphError(f"bench setup --zones: zone {i}: theta0 {z.theta0} is not the "
+                             "paper's (the interior walls must not count as exterior)")
+    u_int = 1.0 / (1.0 / ROW_WALL["u"] - SURFACE_RESISTANCE + 2 * R_SI_HORIZONTAL)
+    want = u_int * ROW_WALL["area"]
+    h = setup.coupling_matrix()  # type: ignore[attr-defined]
+    copy = [int(re.search(r"/b(\d+)#", z.zone).group(1))  # type: ignore[union-attr]
+            for z in setup.zones]  # type: ignore[attr-defined]
+    for i in range(zones):
+        for j in range(zones):
+            expected = want if abs(copy[i] - copy[j]) == 1 else 0.0
+            if abs(h[i, j] - expected) > 1e-9:
+                raise GraphError(f"bench setup --zones: coupling {i}-{j} is {h[i, j]!r} W/K, "
+                                 f"expected {expected!r}")
+
+
+def run_building(*, zones: list[int] | tuple[int, ...] = (1, 2, 4, 8, 16, 32),
+                 repeats: int = 5) -> dict[str, object]:
+    """``semantic-mpc bench setup --zones 1,2,4,...``: :func:`building_setup` of a building
+    with N zones (:func:`make_building_ntriples`) per N, from a loaded in-memory Oxigraph
+    store (every zone's setup, the couplings and the power limit: the batched queries
+    included). Times [s] are the median (p50) and the maximum of ``repeats`` runs; every
+    result is checked (:func:`_check_building`)."""
+    from semantic_mpc.graph.store import open_graph_store
+    from semantic_mpc.integration.multizone import building_setup
+
+    rows = []
+    for n in zones:
+        if not (isinstance(n, int) and n >= 1):
+            raise GraphError(f"bench setup --zones: expected zone counts >= 1, got {n!r}")
+        with open_graph_store("oxigraph::memory:") as store, \
+                tempfile.TemporaryDirectory(prefix="smpc-bench-building-") as tmp:
+            path = Path(tmp) / "building.nt"
+            path.write_text(make_building_ntriples(n), encoding="utf-8")
+            t0 = time.perf_counter()
+            store.load(path)
+            load_s = time.perf_counter() - t0
+            times = []
+            setup = None
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                setup = building_setup(store)
+                times.append(time.perf_counter() - t0)
+            _check_building(setup, n)
+            rows.append({"zones": n, "triples": len(store), "load_s": load_s,
+                         "p50_s": statistics.median(times), "max_s": max(times),
+                         "per_zone_ms": 1e3 * statistics.median(times) / n,
+                         "couplings": len(setup.couplings),  # type: ignore[union-attr]
+                         "queries": setup.breakdown["queries"]})  # type: ignore[union-attr]
+    return {"benchmark": "building_setup", "repeats": repeats,
+            "load_average_1min": os.getloadavg()[0], "results": rows}

@@ -298,10 +298,14 @@ def building_setup(store: Any, *, building: str | None = None,
 
 
 def _labels(chosen: list[str], zones: dict[str, dict[str, Any]]) -> tuple[str, ...]:
+    """A label per zone: its rdfs:label (the IfcSpace LongName where unique); two zones with one
+    label get their local names added, and their IRIs where those are equal too."""
     labels = [zones[z]["label"] or _local(z) for z in chosen]
-    if len(set(labels)) != len(labels):  # two rooms with one long name: use the local names
-        labels = [lab if labels.count(lab) == 1 else f"{lab} ({_local(z)})"
-                  for lab, z in zip(labels, chosen, strict=True)]
+    for extra in (_local, str):
+        if len(set(labels)) == len(labels):
+            break
+        labels = [lab if labels.count(lab) == 1 else f"{zones[z]['label'] or _local(z)} "
+                  f"({extra(z)})" for lab, z in zip(labels, chosen, strict=True)]
     return tuple(labels)
 
 
