@@ -162,3 +162,25 @@ def test_bench_setup_zones_checks_its_building(capsys: pytest.CaptureFixture[str
     assert "--zones: applies to 'bench setup'" in capsys.readouterr().err
     assert main(["bench", "setup", "--zones", "0,x"]) == 1
     assert "--zones: expected comma-separated zone counts" in capsys.readouterr().err
+
+
+def test_single_zone_is_the_special_case(abox: GraphStore) -> None:
+    """The paper's one zone (both store backends): the zone's own setup, no coupling."""
+    from semantic_mpc.integration.setup import controller_setup
+
+    b = building_setup(abox)
+    assert b.labels == ("BESTEST_case600",) and b.couplings == () and b.power_limit is None
+    assert b.zones[0] == controller_setup(abox, "BESTEST_case600")
+    assert b.building.endswith("#Building")
+
+
+def test_power_limit_of_a_single_zone_spec() -> None:
+    abox = Graph().parse(ROOT / "examples" / "paper-abox.ttl")
+    spec = {"zone": {"name": "BESTEST_case600"},
+            "building": {"power_limit": {"value": 3.5, "unit": "kW"}}}
+    g = Graph()
+    g += abox
+    g += spec_to_graph(spec, file="s.toml", ifc=abox)
+    store = open_graph_store("oxigraph::memory:")
+    store.load(g)
+    assert building_setup(store, building="BESTEST Case 600").power_limit == 3500.0
