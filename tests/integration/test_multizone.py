@@ -184,3 +184,25 @@ def test_power_limit_of_a_single_zone_spec() -> None:
     store = open_graph_store("oxigraph::memory:")
     store.load(g)
     assert building_setup(store, building="BESTEST Case 600").power_limit == 3500.0
+
+
+def test_shared_area_and_interzone_u_by_hand() -> None:
+    """Faces of a 0.2 m wall (plane x = 0 / x = 0.2): zone A's side face 4 m x 2.5 m and its
+    face on the wall's end (not parallel, not shared); zone B's side face 3 m x 2.5 m, 1 m
+    further along. Shared: 3 m x 2.5 m. U_int from layers: 1 / (2 R_si + d / lambda)."""
+    from semantic_mpc.integration.envelope import ElementRecord, LayerRecord
+    from semantic_mpc.integration.multizone import _Face, _overlap, interzone_u_value
+
+    end = _Face(area=0.5, polygon=[(0, 4, 0), (0.2, 4, 0), (0.2, 4, 2.5), (0, 4, 2.5)])
+    side_a = _Face(area=10.0, polygon=[(0, 0, 0), (0, 4, 0), (0, 4, 2.5), (0, 0, 2.5)])
+    side_b = _Face(area=7.5, polygon=[(0.2, 1, 0), (0.2, 4, 0), (0.2, 4, 2.5), (0.2, 1, 2.5)])
+    assert _overlap([end, side_a], [side_b]) == pytest.approx(7.5, rel=1e-12)
+    assert _overlap([side_a], [_Face(area=7.5, polygon=None)]) is None
+    wall = ElementRecord(iri="w", kind="wall", area=7.5, u_value=None, is_external=False,
+                         layers=(LayerRecord(thickness=0.2, density=2000.0, specific_heat=1000.0,
+                                             conductivity=1.0),))
+    u, how = interzone_u_value(wall)  # type: ignore[misc]
+    assert u == pytest.approx(1.0 / (2 * 0.13 + 0.2), rel=1e-12) and "layers" in how
+    slab = ElementRecord(iri="s", kind="slab", area=7.5, u_value=0.5, is_external=False)
+    assert interzone_u_value(slab)[0] == pytest.approx(U_SLAB_INT, rel=1e-12)  # type: ignore[index]
+    assert interzone_u_value(ElementRecord(iri="d", kind="door", area=2.0, u_value=None)) is None

@@ -109,8 +109,9 @@ def _points(text: str | None) -> list[tuple[float, float, float]] | None:
     return pts  # type: ignore[return-value]
 
 
-def _plane(pts: list[tuple[float, float, float]]) -> tuple[Any, Any, Any] | None:
-    """An origin and two in-plane unit vectors of a face (Newell's normal), or None."""
+def _plane(pts: list[tuple[float, float, float]]) -> tuple[Any, Any, Any, Any] | None:
+    """An origin, two in-plane unit vectors and the unit normal of a face (Newell's method),
+    or None for a degenerate face."""
     import numpy as np
 
     p = np.asarray(pts, dtype=float)
@@ -127,15 +128,15 @@ def _plane(pts: list[tuple[float, float, float]]) -> tuple[Any, Any, Any] | None
     u = np.cross(n, helper)
     u /= np.linalg.norm(u)
     v = np.cross(n, u)
-    return p[0], u, v
+    return p[0], u, v, n
 
 
-def _polygon2d(pts: list[tuple[float, float, float]], frame: tuple[Any, Any, Any]) -> Any:
+def _polygon2d(pts: list[tuple[float, float, float]], frame: tuple[Any, Any, Any, Any]) -> Any:
     import numpy as np
     from shapely.geometry import Polygon
     from shapely.validation import make_valid
 
-    origin, u, v = frame
+    origin, u, v, _ = frame
     p = np.asarray(pts, dtype=float) - origin
     poly = Polygon(list(zip(p @ u, p @ v, strict=True)))
     return poly if poly.is_valid else make_valid(poly)
@@ -148,21 +149,27 @@ class _Face:
 
 
 def _overlap(a: list[_Face], b: list[_Face]) -> float | None:
-    """Shared area [m2] of two zones' faces on one element (None: a face has no polygon)."""
+    """Shared area [m2] of two zones' faces on one element: the faces of ``b`` parallel to a
+    face of ``a`` (the element's other side), projected onto it (None: a face has no
+    polygon)."""
     if any(f.polygon is None for f in a + b):
         return None
-    frame = _plane(a[0].polygon)  # type: ignore[arg-type]
-    if frame is None:
-        return None
+    frames_b = [_plane(fb.polygon) for fb in b]  # type: ignore[arg-type]
     total = 0.0
     for fa in a:
+        frame = _plane(fa.polygon)  # type: ignore[arg-type]
+        if frame is None:
+            continue
         pa = _polygon2d(fa.polygon, frame)  # type: ignore[arg-type]
         drawn = float(pa.area)
         if drawn <= 0:
             continue
         net_share = min(fa.area / drawn, 1.0)  # the face's openings, drawn over
-        for fb in b:
-            total += float(pa.intersection(_polygon2d(fb.polygon, frame)).area) * net_share  # type: ignore[arg-type]
+        for fb, fr in zip(b, frames_b, strict=True):
+            if fr is None or abs(float(frame[3] @ fr[3])) < 0.99:
+                continue  # not parallel: not the same pair of faces of the element
+            pb = _polygon2d(fb.polygon, frame)  # type: ignore[arg-type]
+            total += float(pa.intersection(pb).area) * net_share
     return total
 
 
