@@ -144,3 +144,65 @@ def test_power_limit_spec_errors(sb55_ifc: Graph) -> None:
                          ('{ value = 5, unit = "W" }\nlimit = 3', r"building\.limit: unknown")):
         with pytest.raises(ConfigError, match=match):
             spec_to_graph(_with_limit(value), file="spec.toml", ifc=sb55_ifc)
+
+
+def test_bench_setup_zones_checks_its_building(capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench setup --zones``: a row of paper zones, interior walls coupled, θ0 unchanged."""
+    import json
+
+    from semantic_mpc.cli import main
+    from semantic_mpc.integration.bench import run_building
+
+    out = run_building(zones=[1, 3], repeats=1)
+    rows = out["results"]
+    assert [(r["zones"], r["couplings"], r["queries"]) for r in rows] == [(1, 0, 18), (3, 2, 18)]
+    assert main(["bench", "setup", "--zones", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["results"][0]["couplings"] == 1
+    assert main(["bench", "si", "--zones", "2"]) == 1
+    assert "--zones: applies to 'bench setup'" in capsys.readouterr().err
+    assert main(["bench", "setup", "--zones", "0,x"]) == 1
+    assert "--zones: expected comma-separated zone counts" in capsys.readouterr().err
+
+
+def test_single_zone_is_the_special_case(abox: GraphStore) -> None:
+    """The paper's one zone (both store backends): the zone's own setup, no coupling."""
+    from semantic_mpc.integration.setup import controller_setup
+
+    b = building_setup(abox)
+    assert b.labels == ("BESTEST_case600",) and b.couplings == () and b.power_limit is None
+    assert b.zones[0] == controller_setup(abox, "BESTEST_case600")
+    assert b.building.endswith("#Building")
+
+
+def test_power_limit_of_a_single_zone_spec() -> None:
+    abox = Graph().parse(ROOT / "examples" / "paper-abox.ttl")
+    spec = {"zone": {"name": "BESTEST_case600"},
+            "building": {"power_limit": {"value": 3.5, "unit": "kW"}}}
+    g = Graph()
+    g += abox
+    g += spec_to_graph(spec, file="s.toml", ifc=abox)
+    store = open_graph_store("oxigraph::memory:")
+    store.load(g)
+    assert building_setup(store, building="BESTEST Case 600").power_limit == 3500.0
+
+
+def test_shared_area_and_interzone_u_by_hand() -> None:
+    """Faces of a 0.2 m wall (plane x = 0 / x = 0.2): zone A's side face 4 m x 2.5 m and its
+    face on the wall's end (not parallel, not shared); zone B's side face 3 m x 2.5 m, 1 m
+    further along. Shared: 3 m x 2.5 m. U_int from layers: 1 / (2 R_si + d / lambda)."""
+    from semantic_mpc.integration.envelope import ElementRecord, LayerRecord
+    from semantic_mpc.integration.multizone import _Face, _overlap, interzone_u_value
+
+    end = _Face(area=0.5, polygon=[(0, 4, 0), (0.2, 4, 0), (0.2, 4, 2.5), (0, 4, 2.5)])
+    side_a = _Face(area=10.0, polygon=[(0, 0, 0), (0, 4, 0), (0, 4, 2.5), (0, 0, 2.5)])
+    side_b = _Face(area=7.5, polygon=[(0.2, 1, 0), (0.2, 4, 0), (0.2, 4, 2.5), (0.2, 1, 2.5)])
+    assert _overlap([end, side_a], [side_b]) == pytest.approx(7.5, rel=1e-12)
+    assert _overlap([side_a], [_Face(area=7.5, polygon=None)]) is None
+    wall = ElementRecord(iri="w", kind="wall", area=7.5, u_value=None, is_external=False,
+                         layers=(LayerRecord(thickness=0.2, density=2000.0, specific_heat=1000.0,
+                                             conductivity=1.0),))
+    u, how = interzone_u_value(wall)  # type: ignore[misc]
+    assert u == pytest.approx(1.0 / (2 * 0.13 + 0.2), rel=1e-12) and "layers" in how
+    slab = ElementRecord(iri="s", kind="slab", area=7.5, u_value=0.5, is_external=False)
+    assert interzone_u_value(slab)[0] == pytest.approx(U_SLAB_INT, rel=1e-12)  # type: ignore[index]
+    assert interzone_u_value(ElementRecord(iri="d", kind="door", area=2.0, u_value=None)) is None
