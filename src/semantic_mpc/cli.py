@@ -81,6 +81,7 @@ BENCHMARKS: dict[str, str] = {
 #: ``semantic-mpc bench NAME --zones 1,2,4``: NAME -> "module:function" taking ``zones=[...]``
 ZONE_BENCHMARKS: dict[str, str] = {
     "setup": "semantic_mpc.integration.bench:run_building",
+    "mpc": "semantic_mpc.control.bench:run_mpc_zones",
 }
 
 
@@ -174,7 +175,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                    help="zone model of 'bench si' (default 1r1c)")
     p.add_argument("--zones", default=None, metavar="N,N,...",
                    help="zone counts, e.g. 1,2,4,8,16,32: 'bench setup' times the multi-zone "
-                        "building_setup per count")
+                        "building_setup, 'bench mpc' the building LP's solve per count")
     p.set_defaults(func=_cmd_bench)
 
     wanted = _COMMANDS.get(command) if command is not None else None

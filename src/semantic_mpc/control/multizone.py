@@ -63,8 +63,22 @@ __all__ = ["BuildingController", "BuildingDecision", "BuildingMPCController",
            "coupled_rc1", "make_building_controller"]
 
 
+#: entries of the discretised coupled model smaller than this share of their column's largest
+#: are dropped: the matrix exponential couples every zone with every other (k zones apart by
+#: about (H dt / C)^k / k!, 2e-9 at k = 3 for a 50 W/K wall between Case 600 zones at 5 min),
+#: which would make the LP's dynamics rows dense in the zones; dropped entries change a
+#: step's prediction by less than 1e-12 of the kept ones (``bench mpc --zones``)
+DROP_BELOW = 1e-12
+
+
+def _sparsify(m: np.ndarray, tol: float) -> np.ndarray:
+    scale = np.abs(m).max(axis=0, keepdims=True)
+    return np.where(np.abs(m) >= tol * scale, m, 0.0)
+
+
 def coupled_rc1(thetas: Any, h: Any, dt: float, actuator_zone: Any, *,
-                names: Sequence[str] = ()) -> tuple[LinearModel, np.ndarray]:
+                names: Sequence[str] = (), drop_below: float = DROP_BELOW
+                ) -> tuple[LinearModel, np.ndarray]:
     """The building's coupled 1R1C zones at step ``dt`` [s] (zero-order hold, exact).
 
     ``thetas`` (nz, 3) the zones' (R [K/W], C [J/K], alpha [m2]); ``h`` (nz, nz) symmetric
@@ -72,6 +86,8 @@ def coupled_rc1(thetas: Any, h: Any, dt: float, actuator_zone: Any, *,
     Returns the model (``x`` = zone air temperatures, ``b`` per W delivered, ``e`` None) and
     ``g`` (nz, 3 nz): the disturbance increment of a step is ``g @ d`` with
     ``d = [T_amb, A_1 q_int,1, S_1, T_amb, A_2 q_int,2, S_2, ...]`` held over the step.
+    Entries below ``drop_below`` of their column's largest are zeroed (:data:`DROP_BELOW`;
+    0 keeps the exact, dense exponential).
     """
     from scipy.linalg import expm
 
@@ -100,9 +116,11 @@ def coupled_rc1(thetas: Any, h: Any, dt: float, actuator_zone: Any, *,
     aug[:nz, :nz] = a_c * dt
     aug[:nz, nz:] = inputs * dt
     phi = expm(aug)
-    model = LinearModel(a=phi[:nz, :nz], b=phi[:nz, nz:nz + m], c=np.eye(nz),
-                        names=tuple(names) if names else ())
-    return model, phi[:nz, nz + m:]
+    a_d, b_d, g_d = phi[:nz, :nz], phi[:nz, nz:nz + m], phi[:nz, nz + m:]
+    if drop_below > 0 and nz > 1:
+        a_d, b_d, g_d = (_sparsify(x, drop_below) for x in (a_d, b_d, g_d))
+    model = LinearModel(a=a_d, b=b_d, c=np.eye(nz), names=tuple(names) if names else ())
+    return model, g_d
 
 
 def building_lp_setup(building: BuildingSetup) -> ControllerSetup:
