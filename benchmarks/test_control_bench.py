@@ -115,3 +115,19 @@ def test_bench_si_2state_meets_target():
     assert si["theta_rel_err"] <= 0.05
     assert si["rmse_fit"] <= si["rmse_truth"] + 1e-4
     assert si["si_cpu_p50_ms"] <= 30.0
+
+
+def test_bench_mpc_zones():
+    """``semantic-mpc bench mpc --zones 1,2,4,8,16,32`` (issue 15): the building LP's p50 per
+    zone count. Target: no faster than linear growth, 32 zones <= 30 ms (recorded, not met on
+    this machine: docs/own-building.md has the figures)."""
+    import logging
+
+    from semantic_mpc.control.bench import run_mpc_zones
+
+    out = run_mpc_zones()
+    logging.getLogger(__name__).warning("bench mpc --zones: %s", out)
+    for variant in ("room", "paper"):
+        rows = out[variant]["zones"]
+        assert [r["zones"] for r in rows] == [1, 2, 4, 8, 16, 32]
+        assert all(r["max_model_residual_k"] < 1e-6 for r in rows)

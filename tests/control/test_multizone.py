@@ -246,3 +246,14 @@ def test_one_zone_building_plans_as_the_single_zone_mpc():
     r = ref.step(k=0, time=START, t_zone=26.0, horizon=hz)
     np.testing.assert_allclose(a.u, r.u, atol=1e-7)
     assert a.pred_nc == pytest.approx(r.pred_nc, abs=1e-6)
+
+
+def test_bench_mpc_zones_checks_its_result_and_reports_per_count():
+    from semantic_mpc.control.bench import run_mpc_zones
+
+    out = run_mpc_zones(zones=(1, 3), n_steps=9)
+    for variant in ("room", "paper"):
+        rows = out[variant]["zones"]
+        assert [r["zones"] for r in rows] == [1, 3]
+        assert rows[1]["columns"] == 3 * rows[0]["columns"]  # the zones side by side
+        assert all(r["max_model_residual_k"] < 1e-6 and r["p50_ms"] > 0 for r in rows)

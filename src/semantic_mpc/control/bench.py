@@ -586,14 +586,23 @@ def si2_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
 
 
 # -- the building MPC: solve time against the number of zones ----------------------------------
-def bench_building(nz: int, *, h: float = 50.0, n_c: int = N_C) -> Any:
-    """A row of ``nz`` Case 600-like zones (each the bench zone with its four actuators),
-    neighbours coupled by ``h`` [W/K]: the BuildingSetup of ``bench mpc --zones``."""
+#: the zones of ``bench mpc --zones``: "paper" = the bench zone's four actuators (the paper's
+#: BESTEST HVAC: cooling coil, heating coil, reheat coil, radiator); "room" = a room's radiator
+#: and cooling unit (its cooling coil and radiator)
+ZONE_VARIANTS: dict[str, tuple[int, ...]] = {"room": (0, 3), "paper": (0, 1, 2, 3)}
+
+
+def bench_building(nz: int, *, h: float = 50.0, n_c: int = N_C, variant: str = "paper") -> Any:
+    """A row of ``nz`` Case 600-like zones (the bench zone with the actuators of
+    ``variant``, :data:`ZONE_VARIANTS`), neighbours coupled by ``h`` [W/K]: the BuildingSetup
+    of ``bench mpc --zones``."""
     import dataclasses
 
     from semantic_mpc.control.building import BuildingSetup, Coupling
 
-    zones = tuple(dataclasses.replace(bench_setup(n_c=n_c), zone=f"bench:zone{i}")
+    base = bench_setup(n_c=n_c)
+    acts = tuple(base.actuators[i] for i in ZONE_VARIANTS[variant])
+    zones = tuple(dataclasses.replace(base, zone=f"bench:zone{i}", actuators=acts)
                   for i in range(nz))
     return BuildingSetup(building=f"bench:row{nz}", zones=zones,
                          labels=tuple(f"zone {i}" for i in range(nz)),
@@ -604,82 +613,84 @@ def run_mpc_zones(*, zones: Sequence[int] = (1, 2, 4, 8, 16, 32), n_steps: int =
                   seed: int = 0) -> dict[str, Any]:
     """``bench mpc --zones``: the building LP's warm-started solve time (p50, ms) per zone
     count, over a receding-horizon sequence (each zone's forecasts with its own solar share),
-    and the growth slope (log-log fit of p50 against zones; 1 = linear).
+    for rooms with a radiator and a cooling unit ("room") and with the paper's four actuators
+    ("paper"), and the growth slope (log-log fit of p50 against zones; 1 = linear).
 
     Checked at every count: with the couplings set to zero the building's optimum equals the
     sum of its zones' single-zone optima (to 1e-6 relative), i.e. the LP is the zones' LPs
-    side by side, and every plan's predicted states follow the coupled model exactly."""
+    side by side, and every plan's predicted states follow the coupled model."""
+    out: dict[str, Any] = {"n_steps": n_steps, "n_c": N_C, "target_32_zones_p50_ms": 30.0}
+    for variant in ZONE_VARIANTS:
+        rows = [_zones_row(nz, variant, n_steps=n_steps, seed=seed) for nz in zones]
+        z = np.array([r["zones"] for r in rows], dtype=float)
+        t = np.array([r["p50_ms"] for r in rows], dtype=float)
+        slope = float(np.polyfit(np.log(z), np.log(t), 1)[0]) if len(rows) > 1 else math.nan
+        big = [r for r in rows if r["zones"] == 32]
+        out[variant] = {"actuators_per_zone": len(ZONE_VARIANTS[variant]), "zones": rows,
+                        "loglog_slope": slope,
+                        "ok_32": bool(big[0]["p50_ms"] <= 30.0) if big else None,
+                        "ok_linear": bool(slope <= 1.15) if math.isfinite(slope) else None}
+    return out
+
+
+def _zones_row(nz: int, variant: str, *, n_steps: int, seed: int) -> dict[str, Any]:
+    import dataclasses
+
     from semantic_mpc.control.multizone import building_lp_setup, coupled_rc1
 
-    setup = bench_setup()
-    insts = make_instances(setup, n_steps=n_steps, seed=seed)
-    rows: list[dict[str, Any]] = []
-    for nz in zones:
-        if nz < 1:
-            raise SolverError(f"bench mpc --zones: zone counts must be >= 1, got {nz}")
-        b = bench_building(nz)
-        shares = 1.0 - 0.5 * np.arange(nz) / max(nz - 1, 1)  # sun: 1.0 .. 0.5 per zone
-        mpcs = {}
-        for label, h in (("coupled", b.coupling_matrix()), ("uncoupled", np.zeros((nz, nz)))):
-            acts = [z for z in range(nz) for _ in b.zones[z].actuators]
-            lm, g = coupled_rc1([setup.theta0.as_tuple()] * nz, h, setup.dt, acts)
-            lp_setup = building_lp_setup(b)
-            mpcs[label] = (EconomicMPC(lp_setup, options=MPCOptions(), model=lm), lm, g)
-        times: list[float] = []
-        singles = [EconomicMPC(setup, options=MPCOptions()) for _ in range(nz)]
-        worst = 0.0
-        for s, inst in enumerate(insts):
-            d = np.empty((setup.n_c, 3 * nz))
-            for z in range(nz):
-                d[:, 3 * z] = inst.t_amb
-                d[:, 3 * z + 1] = inst.q_int * setup.floor_area
-                d[:, 3 * z + 2] = inst.solar * shares[z]
-            x0 = inst.t_zone0 + 0.1 * np.arange(nz)
-            lo = np.repeat(inst.t_lower[:, None], nz, axis=1)
-            hi = np.repeat(inst.t_upper[:, None], nz, axis=1)
-            mpc, lm, g = mpcs["coupled"]
-            kw = dict(t_zone0=float(x0[0]), t_amb=inst.t_amb, solar=inst.solar,
-                      q_int=inst.q_int, price=inst.price, t_lower=lo, t_upper=hi, x0=x0)
-            t0 = _time.perf_counter()
-            res = mpc.solve(**kw, w=d @ g.T)
-            times.append(_time.perf_counter() - t0)
-            if not res.success:
-                raise SolverError(f"bench mpc --zones: {nz} zones, solve {s} failed: "
-                                  f"{res.message}")
-            # the plan's states follow the coupled model (before the opposing-heat netting,
-            # which keeps the net heat: u @ gain is unchanged)
-            xs = res.x_pred
-            q = res.u * mpc.gain[None, :]
-            sim = xs[:-1] @ lm.a.T + q @ lm.b.T + d @ g.T
-            worst = max(worst, float(np.abs(sim - xs[1:]).max()))
-            if s % 8 == 0:  # the uncoupled identity, every 8th instance
-                u_mpc, _, ug = mpcs["uncoupled"]
-                ru = u_mpc.solve(**kw, w=d @ ug.T)
-                parts = 0.0
-                for z in range(nz):
-                    sz = singles[z].solve(t_zone0=float(x0[z]), t_amb=inst.t_amb,
-                                          solar=inst.solar * shares[z], q_int=inst.q_int,
-                                          price=inst.price, t_lower=inst.t_lower,
-                                          t_upper=inst.t_upper)
-                    parts += sz.cost
-                if not ru.success or _rel(ru.cost, parts) > 1e-6:
-                    raise SolverError(f"bench mpc --zones: {nz} uncoupled zones cost "
-                                      f"{ru.cost!r}, the zones alone {parts!r}")
-        if worst > 1e-6:
-            raise SolverError(f"bench mpc --zones: {nz} zones: the plan leaves the coupled "
-                              f"model by {worst:.3g} K")
-        mpc = mpcs["coupled"][0]
-        rows.append({"zones": nz, "p50_ms": round(float(np.median(times)) * 1e3, 4),
-                     "p95_ms": round(float(np.quantile(times, 0.95)) * 1e3, 4),
-                     "columns": int(mpc._h.getNumCol()), "rows": int(mpc._h.getNumRow()),
-                     "max_model_residual_k": worst})
-    z = np.array([r["zones"] for r in rows], dtype=float)
-    t = np.array([r["p50_ms"] for r in rows], dtype=float)
-    slope = float(np.polyfit(np.log(z), np.log(t), 1)[0]) if len(rows) > 1 else math.nan
-    big = [r for r in rows if r["zones"] == 32]
-    return {"n_steps": n_steps, "n_c": setup.n_c, "actuators_per_zone": len(setup.actuators),
-            "zones": rows, "loglog_slope": slope,
-            "p50_ms_per_zone_at_max": float(t[-1] / z[-1]),
-            "target_32_zones_p50_ms": 30.0,
-            "ok_32": bool(big and big[0]["p50_ms"] <= 30.0) if big else None,
-            "ok_linear": bool(slope <= 1.0 + 0.15) if math.isfinite(slope) else None}
+    if nz < 1:
+        raise SolverError(f"bench mpc --zones: zone counts must be >= 1, got {nz}")
+    b = bench_building(nz, variant=variant)
+    setup = b.zones[0]
+    insts = make_instances(dataclasses.replace(bench_setup(), actuators=setup.actuators),
+                           n_steps=n_steps, seed=seed)
+    shares = 1.0 - 0.5 * np.arange(nz) / max(nz - 1, 1)  # sun: 1.0 .. 0.5 per zone
+    acts = [z for z in range(nz) for _ in b.zones[z].actuators]
+    mpcs = {}
+    for label, h in (("coupled", b.coupling_matrix()), ("uncoupled", np.zeros((nz, nz)))):
+        lm, g = coupled_rc1([setup.theta0.as_tuple()] * nz, h, setup.dt, acts)
+        mpcs[label] = (EconomicMPC(building_lp_setup(b), options=MPCOptions(), model=lm), lm, g)
+    singles = [EconomicMPC(setup, options=MPCOptions()) for _ in range(nz)]
+    times: list[float] = []
+    worst = 0.0
+    for s, inst in enumerate(insts):
+        d = np.empty((setup.n_c, 3 * nz))
+        for z in range(nz):
+            d[:, 3 * z] = inst.t_amb
+            d[:, 3 * z + 1] = inst.q_int * setup.floor_area
+            d[:, 3 * z + 2] = inst.solar * shares[z]
+        x0 = inst.t_zone0 + 0.1 * np.arange(nz)
+        lo = np.repeat(inst.t_lower[:, None], nz, axis=1)
+        hi = np.repeat(inst.t_upper[:, None], nz, axis=1)
+        mpc, lm, g = mpcs["coupled"]
+        kw: dict[str, Any] = dict(t_zone0=float(x0[0]), t_amb=inst.t_amb, solar=inst.solar,
+                                  q_int=inst.q_int,
+                  price=inst.price, t_lower=lo, t_upper=hi, x0=x0)
+        t0 = _time.perf_counter()
+        res = mpc.solve(**kw, w=d @ g.T)
+        times.append(_time.perf_counter() - t0)
+        if not res.success or res.x_pred is None:
+            raise SolverError(f"bench mpc --zones: {nz} zones, solve {s} failed: {res.message}")
+        # the plan's states follow the coupled model (the opposing-heat netting keeps the net
+        # heat u @ gain, so the check holds after it)
+        xs = res.x_pred
+        sim = xs[:-1] @ lm.a.T + (res.u * mpc.gain[None, :]) @ lm.b.T + d @ g.T
+        worst = max(worst, float(np.abs(sim - xs[1:]).max()))
+        if s % 8 == 0:  # the uncoupled identity, every 8th instance
+            u_mpc, _, ug = mpcs["uncoupled"]
+            ru = u_mpc.solve(**kw, w=d @ ug.T)
+            parts = sum(singles[z].solve(t_zone0=float(x0[z]), t_amb=inst.t_amb,
+                                         solar=inst.solar * shares[z], q_int=inst.q_int,
+                                         price=inst.price, t_lower=inst.t_lower,
+                                         t_upper=inst.t_upper).cost for z in range(nz))
+            if not ru.success or _rel(ru.cost, parts) > 1e-6:
+                raise SolverError(f"bench mpc --zones: {nz} uncoupled zones cost {ru.cost!r}, "
+                                  f"the zones alone {parts!r}")
+    if worst > 1e-6:
+        raise SolverError(f"bench mpc --zones: {nz} zones: the plan leaves the coupled model "
+                          f"by {worst:.3g} K")
+    h_ = mpcs["coupled"][0]._h
+    return {"zones": nz, "p50_ms": round(float(np.median(times)) * 1e3, 4),
+            "p95_ms": round(float(np.quantile(times, 0.95)) * 1e3, 4),
+            "columns": int(h_.getNumCol()), "rows": int(h_.getNumRow()),
+            "max_model_residual_k": worst}
