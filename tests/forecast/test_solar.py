@@ -96,8 +96,9 @@ def test_window_disturbance_errors() -> None:
     bad = SOUTH_WINDOWS[0].__class__(name="w9", area=2.0, g_value=1.5, azimuth=180.0, tilt=90.0)
     with pytest.raises(ForecastError, match=r"w9: g-value must be in \[0, 1\], got 1\.5"):
         window_disturbance(ghi=z, dni=z, dhi=z, position=pos, windows=[bad])
-    with pytest.raises(ForecastError, match=r"windows: the 'windows' solar input needs at least"):
-        window_disturbance(ghi=z, dni=z, dhi=z, position=pos, windows=[])
+    # a zone without windows (Flur of FZK-Haus) has no solar gains, not an error
+    assert np.array_equal(window_disturbance(ghi=z, dni=z, dhi=z, position=pos, windows=[]),
+                          np.zeros(2))
     with pytest.raises(ForecastError, match=r"w1: tilt must be in \[0, 180\] degrees, got 200"):
         plane_irradiance(ghi=z, dni=z, dhi=z, position=pos, azimuth=180, tilt=200, name="w1")
 

@@ -124,10 +124,14 @@ def test_fzk_rooms_couplings_and_uncontrolled_neighbour(fzk: GraphStore) -> None
 
 
 def test_fzk_every_heated_zone_and_bad_names(fzk: GraphStore) -> None:
-    # every room has a radiator; Flur has no window, which the 'windows' solar input of the
-    # spec needs (ControllerSetup): the error names the zone
-    with pytest.raises(ValidationError, match=r"zone .Flur. .*windows"):
-        building_setup(fzk)
+    # every room has a radiator, so every room is controlled; Flur has no window: no solar
+    # gains in the spec's 'windows' solar input
+    every = building_setup(fzk)
+    assert set(every.labels) == {"Bad", "Buero", "Flur", "Galerie", "Küche", "Schlafzimmer",
+                                 "Wohnen"}
+    flur = every.zones[every.index("Flur")]
+    assert flur.windows == () and flur.solar_input == "windows"
+    assert any({every.labels[c.a], every.labels[c.b]} == {"Flur", "Bad"} for c in every.couplings)
     with pytest.raises(GraphError, match=r"'Keller' is not a zone of building .*"
                                          r"Bad, Buero, Flur, Galerie, Küche, Schlafzimmer, Wohnen"):
         building_setup(fzk, zones=["Wohnen", "Keller"])
@@ -159,7 +163,7 @@ def test_bench_setup_zones_checks_its_building(capsys: pytest.CaptureFixture[str
     assert main(["bench", "setup", "--zones", "2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["results"][0]["couplings"] == 1
     assert main(["bench", "si", "--zones", "2"]) == 1
-    assert "--zones: applies to 'bench setup'" in capsys.readouterr().err
+    assert "--zones: applies to 'bench setup / mpc', not to 'si'" in capsys.readouterr().err
     assert main(["bench", "setup", "--zones", "0,x"]) == 1
     assert "--zones: expected comma-separated zone counts" in capsys.readouterr().err
 

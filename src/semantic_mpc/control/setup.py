@@ -233,9 +233,8 @@ class ControllerSetup:
             raise ValidationError(f"ControllerSetup.glazing_angular: expected 'physical-double' "
                                   f"or 'none', got {self.glazing_angular!r}")
         self._validate_theta2()
-        if self.solar_input == "windows" and not self.windows:
-            raise ValidationError("ControllerSetup.windows: 'windows' solar input needs at least "
-                                  "one window with area, g-value, azimuth and tilt")
+        # a zone without windows (a hall, a bathroom inside the plan) has no solar gains in
+        # 'windows' mode: its solar disturbance is zero and alpha has nothing to scale
 
     def _validate_theta2(self) -> None:
         check_choice(self.model, ZONE_MODELS, name="ControllerSetup.model", error=ValidationError)

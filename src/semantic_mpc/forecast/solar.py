@@ -121,7 +121,7 @@ def window_disturbance(*, ghi: np.ndarray, dni: np.ndarray, dhi: np.ndarray,
                        position: pd.DataFrame, windows: Iterable[object],
                        albedo: float | np.ndarray = DEFAULT_ALBEDO,
                        angular: str = "physical-double") -> np.ndarray:
-    """``sum_j g_j A_j I_j(t)`` [W], hourly, over ``windows``.
+    """``sum_j g_j A_j I_j(t)`` [W], hourly, over ``windows`` (zero without windows).
 
     ``windows`` are objects with ``name``, ``area`` [m2], ``g_value`` [-], ``azimuth`` and
     ``tilt`` [deg] (:class:`semantic_mpc.control.setup.WindowAperture`). The g-value is a
@@ -135,7 +135,6 @@ def window_disturbance(*, ghi: np.ndarray, dni: np.ndarray, dhi: np.ndarray,
     if angular not in ANGULAR_MODELS:
         raise ForecastError(f"angular: expected one of {list(ANGULAR_MODELS)}, got {angular!r}")
     total = np.zeros(len(position))
-    n = 0
     for w in windows:
         name = str(getattr(w, "name", "window"))
         area, g = float(w.area), float(w.g_value)  # type: ignore[attr-defined]
@@ -154,7 +153,4 @@ def window_disturbance(*, ghi: np.ndarray, dni: np.ndarray, dhi: np.ndarray,
             irr = (poa["poa_direct"] * beam + poa["poa_sky_diffuse"] * sky
                    + poa["poa_ground_diffuse"] * ground)
         total += g * area * irr
-        n += 1
-    if n == 0:
-        raise ForecastError("windows: the 'windows' solar input needs at least one window")
-    return total
+    return total  # zero for a zone without windows: no solar gains
