@@ -206,3 +206,27 @@ def test_shared_area_and_interzone_u_by_hand() -> None:
     slab = ElementRecord(iri="s", kind="slab", area=7.5, u_value=0.5, is_external=False)
     assert interzone_u_value(slab)[0] == pytest.approx(U_SLAB_INT, rel=1e-12)  # type: ignore[index]
     assert interzone_u_value(ElementRecord(iri="d", kind="door", area=2.0, u_value=None)) is None
+
+
+def test_the_graphs_building_plans_in_one_lp_under_its_power_limit(sb55: GraphStore) -> None:
+    """building_setup -> control.multizone: one LP over FZK-Haus SB55's four zones, the spec's
+    6 kW limit holding on a cold morning (every zone below its band)."""
+    import pandas as pd
+
+    from semantic_mpc.control.controller import Disturbance, Horizon
+    from semantic_mpc.control.multizone import make_building_controller
+    from semantic_mpc.control.options import MPCControllerOptions
+
+    b = building_setup(sb55)
+    ctrl = make_building_controller("mpc", b, options=MPCControllerOptions(si_mode="never"))
+    n = b.zones[0].n_c
+    hz = [Horizon(t_amb=np.full(n, -5.0), solar=np.zeros(n), q_int=np.full(n, 2.0),
+                  price=np.full(n, 0.3), t_lower=np.full(n, 20.0), t_upper=np.full(n, 26.0))
+          for _ in b.zones]
+    nows = [Disturbance(t_amb=-5.0, solar=0.0, q_int=2.0) for _ in b.zones]
+    d = ctrl.step(k=0, time=pd.Timestamp("2026-01-10T06:00Z"), t_zones=np.full(4, 19.0),
+                  horizons=hz, nows=nows, histories=None)
+    assert d.status == "optimal" and len(d.zones) == 4
+    u = np.concatenate([z.u for z in d.zones])
+    power = float(np.abs([a.q_max for z in b.zones for a in z.actuators]) @ u)
+    assert 0 < power <= 6000.0 + 1e-6
