@@ -97,9 +97,9 @@ class Histories:
 
 
 def _loop(ctrl, building: BuildingSetup, truth, n_steps, *, start=0, state=None, hist=None,
-          total=None, solar_scale=(1.0, 0.4)):
-    """Steps against a coupled 1R1C 'truth' (thetas per zone, the same couplings); zone 1
-    gets less sun than zone 0."""
+          total=None, solar_scale=(1.0, 0.4), truth2=None):
+    """Steps against a coupled 1R1C 'truth' (thetas per zone, the same couplings), or with
+    ``truth2`` (θ2 per zone) a coupled two-state one; zone 1 gets less sun than zone 0."""
     nz = building.n_zones
     n_c = building.zones[0].n_c
     dt = building.zones[0].dt
@@ -109,21 +109,31 @@ def _loop(ctrl, building: BuildingSetup, truth, n_steps, *, start=0, state=None,
     lo = np.where((idx.hour >= 8) & (idx.hour < 18), 21.0, 17.0)
     hi = np.where((idx.hour >= 8) & (idx.hour < 18), 25.0, 32.0)
     acts = [z for z, s in enumerate(building.zones) for _ in s.actuators]
-    model, g = coupled_rc1(truth, building.coupling_matrix(), dt, acts)
+    if truth2 is None:
+        model, g = coupled_rc1(truth, building.coupling_matrix(), dt, acts)
+    else:
+        from semantic_mpc.control.multizone import ZoneBlock, coupled_model
+        from semantic_mpc.control.rc2 import continuous2
+
+        blocks = []
+        for th2 in truth2:
+            a2, g2 = continuous2(th2, 0.6)
+            blocks.append(ZoneBlock(a=a2, g=g2, c_air=th2[3]))
+        model, g = coupled_model(blocks, building.coupling_matrix(), dt, acts)
     gain = np.concatenate([[a.efficiency * a.q_max for a in s.actuators]
                            for s in building.zones])
     hist = hist or Histories(total, nz, len(building.zones[0].actuators), w, solar_scale)
-    x = np.full(nz, 26.0) if state is None else state
+    x = np.full(model.nx, 26.0) if state is None else state
     decisions, power = [], []
     for k in range(start, n_steps):
-        hist.t[:, k] = x
+        hist.t[:, k] = model.c @ x
         sl = slice(k, k + n_c)
         hzs = [Horizon(t_amb=w["t_amb"][sl], solar=w["ghi"][sl] * solar_scale[z],
                        q_int=w["q_int"][sl], price=w["price"][sl], t_lower=lo[k + 1:k + 1 + n_c],
                        t_upper=hi[k + 1:k + 1 + n_c]) for z in range(nz)]
         nows = [Disturbance(t_amb=float(w["t_amb"][k]), solar=float(w["ghi"][k]) * solar_scale[z],
                             q_int=float(w["q_int"][k])) for z in range(nz)]
-        dec = ctrl.step(k=k, time=idx[k], t_zones=x, horizons=hzs, nows=nows,
+        dec = ctrl.step(k=k, time=idx[k], t_zones=model.c @ x, horizons=hzs, nows=nows,
                         histories=hist.zones)
         decisions.append(dec)
         u = np.concatenate([d.u for d in dec.zones])
@@ -257,3 +267,29 @@ def test_bench_mpc_zones_checks_its_result_and_reports_per_count():
         assert [r["zones"] for r in rows] == [1, 3]
         assert rows[1]["columns"] == 3 * rows[0]["columns"]  # the zones side by side
         assert all(r["max_model_residual_k"] < 1e-6 and r["p50_ms"] > 0 for r in rows)
+
+
+def test_two_state_zones_in_one_lp_with_their_filters():
+    """Two-state zones (air + mass, Kalman filter, offset-free): the building LP carries every
+    zone's filtered state; each zone's filter counts the interzone flow."""
+    from semantic_mpc.control.bench import THETA2_BESTEST
+
+    th2 = np.array(THETA2_BESTEST)
+    zones = tuple(_zone(f"z{i}", model="2state", theta2_0=tuple(th2),
+                        theta2_lower=tuple(th2 * 0.2), theta2_upper=tuple(th2 * 5.0),
+                        q_int_air_fraction=0.6) for i in range(2))
+    b = BuildingSetup(building="test:house2", zones=zones, labels=("a", "b"),
+                      couplings=(Coupling(a=0, b=1, h=H_AB),))
+    ctrl = BuildingMPCController(b, options=MPCControllerOptions(si_mode="never",
+                                                                 offset_free=True))
+    assert ctrl.mpc.nx == 6 and ctrl.mpc.ny == 2  # (air, mass, disturbance) per zone
+    decs, x, _, _ = _loop(ctrl, b, None, 150, truth2=[th2, th2])
+    assert all(d.mpc is not None and d.mpc.success for d in decs)
+    # the filters track the air of the true (coupled) plant: one-step predictions within 0.05 K
+    # (the flow from the neighbour held over the step, as for 1R1C zones)
+    pred = np.array([[z.pred_1 for z in d.zones] for d in decs[50:-1]])
+    meas = np.array([[z.mpc.t_pred[0] for z in d.zones] for d in decs[51:]])
+    assert np.abs(pred - meas).max() < 0.05
+    # the LP starts from every zone's filtered (air, mass, disturbance) state
+    x0 = decs[-1].mpc.x_pred[0]
+    assert x0.shape == (6,) and np.all(np.isfinite(x0)) and x0[1] != x0[0]

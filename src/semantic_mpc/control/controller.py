@@ -340,8 +340,8 @@ class MPCController:
             if not math.isfinite(t0):
                 return math.nan
             self.kf.initialise(float(t0))
-        x = self.kf.predict(self.gain * u, [now.t_amb, now.q_int * self.setup.floor_area,
-                                            now.solar])
+        q = self.gain * u if self.q_extra == 0.0 else float((self.gain * u).sum()) + self.q_extra
+        x = self.kf.predict(q, [now.t_amb, now.q_int * self.setup.floor_area, now.solar])
         return float(self.mpc.model.c[0] @ x)
 
     def _state_now(self, t_zone: float) -> np.ndarray:

@@ -2,7 +2,8 @@
 zones, coupled through the interzone conductances of the graph, with each zone's own
 event-triggered identification.
 
-The zones' models are the paper's 1R1C (eq. 2), one per zone, joined by the conductances
+The zones' models are the paper's 1R1C (eq. 2) -- or the two-state model --, one per zone,
+joined by the conductances
 ``H_ab`` [W/K] of :class:`~semantic_mpc.control.building.BuildingSetup`::
 
     C_a dT_a/dt = (T_amb - T_a)/R_a + sum_b H_ab (T_b - T_a) + alpha_a S_a + A_a q_int,a
@@ -25,9 +26,11 @@ The single-zone case is the special case: one zone and no coupling give the 1R1C
 ``(a, b)`` (to the last bits of ``expm``); a building of one zone is run by the single-zone
 controller in the loop, as before.
 
-Back-off in the building LP is the graph's fixed margins per side (the first zone's);
-'quantile'/'horizon' back-off, the two-state zone model and the set-point command mode are
-single-zone features for now and refused here with a message.
+Zones may also be two-state (air + mass, :mod:`semantic_mpc.control.rc2`, each with its
+Kalman filter and optional disturbance state): :func:`coupled_model` joins any zones'
+continuous blocks air to air. Back-off in the building LP is the graph's fixed margins per
+side (the first zone's); 'quantile'/'horizon' back-off and the set-point command mode are
+single-zone features and replaced or refused here with a message.
 """
 
 from __future__ import annotations
@@ -59,8 +62,8 @@ from semantic_mpc.control.statespace import LinearModel
 from semantic_mpc.errors import ConfigError, ValidationError
 
 __all__ = ["BuildingController", "BuildingDecision", "BuildingMPCController",
-           "BuildingSetup", "Coupling", "PerZoneController", "building_lp_setup",
-           "coupled_rc1", "make_building_controller"]
+           "BuildingSetup", "Coupling", "PerZoneController", "ZoneBlock", "building_lp_setup",
+           "coupled_model", "coupled_rc1", "make_building_controller", "rc1_block"]
 
 
 #: entries of the discretised coupled model smaller than this share of their column's largest
@@ -76,27 +79,49 @@ def _sparsify(m: np.ndarray, tol: float) -> np.ndarray:
     return np.where(np.abs(m) >= tol * scale, m, 0.0)
 
 
-def coupled_rc1(thetas: Any, h: Any, dt: float, actuator_zone: Any, *,
-                names: Sequence[str] = (), drop_below: float = DROP_BELOW
-                ) -> tuple[LinearModel, np.ndarray]:
-    """The building's coupled 1R1C zones at step ``dt`` [s] (zero-order hold, exact).
+@dataclass(frozen=True, kw_only=True)
+class ZoneBlock:
+    """One zone's continuous-time model for :func:`coupled_model`: ``dx/dt = a x + g u``,
+    ``u = [q_air W, T_amb degC, Q_int W, S]``; ``air`` the index of the air state (where the
+    actuators, the interzone flows and the reading are), ``c_air`` [J/K] the air node's
+    capacity; ``disturbance`` an integrating disturbance state on the air (offset-free,
+    :func:`~semantic_mpc.control.statespace.with_disturbance`) after the zone's states."""
 
-    ``thetas`` (nz, 3) the zones' (R [K/W], C [J/K], alpha [m2]); ``h`` (nz, nz) symmetric
-    conductances [W/K], zero diagonal; ``actuator_zone[j]`` the zone actuator j heats.
-    Returns the model (``x`` = zone air temperatures, ``b`` per W delivered, ``e`` None) and
-    ``g`` (nz, 3 nz): the disturbance increment of a step is ``g @ d`` with
-    ``d = [T_amb, A_1 q_int,1, S_1, T_amb, A_2 q_int,2, S_2, ...]`` held over the step.
-    Entries below ``drop_below`` of their column's largest are zeroed (:data:`DROP_BELOW`;
-    0 keeps the exact, dense exponential).
+    a: np.ndarray
+    g: np.ndarray
+    air: int = 0
+    c_air: float = 1.0
+    disturbance: bool = False
+
+    @property
+    def nx(self) -> int:
+        return int(np.asarray(self.a).shape[0]) + (1 if self.disturbance else 0)
+
+
+def rc1_block(theta: Any) -> ZoneBlock:
+    """The paper's 1R1C (R [K/W], C [J/K], alpha) as a :class:`ZoneBlock`."""
+    r, c, alpha = (float(x) for x in theta)
+    return ZoneBlock(a=np.array([[-1.0 / (r * c)]]),
+                     g=np.array([[1.0 / c, 1.0 / (r * c), 1.0 / c, alpha / c]]), c_air=c)
+
+
+def coupled_model(blocks: Sequence[ZoneBlock], h: Any, dt: float, actuator_zone: Any, *,
+                  names: Sequence[str] = (), drop_below: float = DROP_BELOW
+                  ) -> tuple[LinearModel, np.ndarray]:
+    """The zones of ``blocks`` joined air to air by ``h`` (nz, nz) [W/K] (symmetric, zero
+    diagonal), discretised at ``dt`` [s] by the matrix exponential (zero-order hold, exact);
+    ``actuator_zone[j]`` the zone actuator j heats. The states are the zones' states in
+    order (each zone's disturbance state after its own); the outputs the zones' air.
+
+    Returns the model (``b`` per W delivered, ``e`` None) and ``g`` (nx, 3 nz): the
+    disturbance increment of a step is ``g @ d``, ``d = [T_amb, Q_int,1, S_1, T_amb, Q_int,2,
+    S_2, ...]`` held over the step (Q_int in W). Entries below ``drop_below`` of their
+    column's largest are zeroed (:data:`DROP_BELOW`; 0 keeps the dense exponential).
     """
     from scipy.linalg import expm
 
-    th = np.atleast_2d(np.asarray(thetas, dtype=float))
-    nz = th.shape[0]
+    nz = len(blocks)
     hm = np.asarray(h, dtype=float).reshape(nz, nz)
-    if th.shape != (nz, 3) or not np.all(np.isfinite(th)) or np.any(th[:, :2] <= 0):
-        raise ValidationError(f"thetas: expected ({nz}, 3) finite (R > 0, C > 0, alpha), got "
-                              f"{th.tolist()!r}")
     if not (np.allclose(hm, hm.T) and np.all(hm >= 0) and np.all(np.diag(hm) == 0)):
         raise ValidationError("h: expected a symmetric, non-negative coupling matrix with a "
                               "zero diagonal [W/K]")
@@ -104,23 +129,72 @@ def coupled_rc1(thetas: Any, h: Any, dt: float, actuator_zone: Any, *,
     if act.size and (act.min() < 0 or act.max() >= nz):
         raise ValidationError(f"actuator_zone: zone indices must be in 0..{nz - 1}, got "
                               f"{act.tolist()!r}")
-    r, c, alpha = th[:, 0], th[:, 1], th[:, 2]
-    a_c = hm / c[:, None]
-    a_c[np.diag_indices(nz)] = -(1.0 / r + hm.sum(axis=1)) / c
+    sizes = [int(np.asarray(b.a).shape[0]) for b in blocks]
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    n = int(off[-1])
+    air = np.array([off[z] + blocks[z].air for z in range(nz)])
+    a_c = np.zeros((n, n))
     m = act.size
-    inputs = np.zeros((nz, m + 3 * nz))
-    inputs[act, np.arange(m)] = 1.0 / c[act]
-    for z in range(nz):
-        inputs[z, m + 3 * z:m + 3 * z + 3] = (1.0 / (r[z] * c[z]), 1.0 / c[z], alpha[z] / c[z])
-    aug = np.zeros((nz + inputs.shape[1], nz + inputs.shape[1]))
-    aug[:nz, :nz] = a_c * dt
-    aug[:nz, nz:] = inputs * dt
+    inputs = np.zeros((n, m + 3 * nz))
+    for z, blk in enumerate(blocks):
+        sl = slice(off[z], off[z + 1])
+        a_c[sl, sl] = np.asarray(blk.a, dtype=float)
+        g = np.asarray(blk.g, dtype=float)
+        inputs[sl, m + 3 * z:m + 3 * z + 3] = g[:, 1:4]
+        for j in np.flatnonzero(act == z):
+            inputs[sl, j] = g[:, 0]
+    for za in range(nz):
+        for zb in np.flatnonzero(hm[za]):
+            k = hm[za, zb] / blocks[za].c_air
+            a_c[air[za], air[za]] -= k
+            a_c[air[za], air[zb]] += k
+    aug = np.zeros((n + inputs.shape[1], n + inputs.shape[1]))
+    aug[:n, :n] = a_c * dt
+    aug[:n, n:] = inputs * dt
     phi = expm(aug)
-    a_d, b_d, g_d = phi[:nz, :nz], phi[:nz, nz:nz + m], phi[:nz, nz + m:]
+    a_d, b_d, g_d = phi[:n, :n], phi[:n, n:n + m], phi[:n, n + m:]
     if drop_below > 0 and nz > 1:
         a_d, b_d, g_d = (_sparsify(x, drop_below) for x in (a_d, b_d, g_d))
-    model = LinearModel(a=a_d, b=b_d, c=np.eye(nz), names=tuple(names) if names else ())
-    return model, g_d
+    # the zones' disturbance states, after each zone's own states
+    keep = [i for z in range(nz) for i in range(off[z], off[z + 1])]
+    rows: list[int] = []
+    big = sum(b.nx for b in blocks)
+    a_full = np.zeros((big, big))
+    b_full = np.zeros((big, m))
+    g_full = np.zeros((big, 3 * nz))
+    c_full = np.zeros((nz, big))
+    pos = 0
+    for z, blk in enumerate(blocks):
+        k = sizes[z]
+        rows.extend(range(pos, pos + k))
+        if blk.disturbance:
+            d_idx = pos + k
+            a_full[pos + blk.air, d_idx] = 1.0
+            a_full[d_idx, d_idx] = 1.0
+        c_full[z, pos + blk.air] = 1.0
+        pos += blk.nx
+    ri = np.array(rows)
+    a_full[np.ix_(ri, ri)] += a_d[np.ix_(keep, keep)]
+    b_full[ri] = b_d[keep]
+    g_full[ri] = g_d[keep]
+    model = LinearModel(a=a_full, b=b_full, c=c_full,
+                        names=tuple(names) if names and len(names) == big else ())
+    return model, g_full
+
+
+def coupled_rc1(thetas: Any, h: Any, dt: float, actuator_zone: Any, *,
+                names: Sequence[str] = (), drop_below: float = DROP_BELOW
+                ) -> tuple[LinearModel, np.ndarray]:
+    """The building's coupled 1R1C zones at step ``dt`` [s] (:func:`coupled_model` of
+    :func:`rc1_block`): ``thetas`` (nz, 3) the zones' (R [K/W], C [J/K], alpha [m2]); the
+    states are the zones' air temperatures, ``g`` (nz, 3 nz)."""
+    th = np.atleast_2d(np.asarray(thetas, dtype=float))
+    nz = th.shape[0]
+    if th.shape != (nz, 3) or not np.all(np.isfinite(th)) or np.any(th[:, :2] <= 0):
+        raise ValidationError(f"thetas: expected ({nz}, 3) finite (R > 0, C > 0, alpha), got "
+                              f"{th.tolist()!r}")
+    return coupled_model([rc1_block(t) for t in th], h, dt, actuator_zone, names=names,
+                         drop_below=drop_below)
 
 
 def building_lp_setup(building: BuildingSetup) -> ControllerSetup:
@@ -222,12 +296,15 @@ class _CoupledHistory:
         return dataclasses.replace(own, q_extra=q)
 
 
-def _zone_result(res: MPCResult, z: int, cols: np.ndarray, x0: float, gain: np.ndarray,
-                 p_max: np.ndarray, price: np.ndarray, dt: float) -> MPCResult:
-    """Zone ``z``'s part of the building LP's result, shaped as a single zone's (its own
-    commands, prediction, slacks, power and energy; ``cost`` stays the building's)."""
+def _zone_result(res: MPCResult, air: int, cols: np.ndarray, x0: float, z: int,
+                 gain: np.ndarray, p_max: np.ndarray, price: np.ndarray, dt: float
+                 ) -> MPCResult:
+    """Zone ``z``'s part of the building LP's result (its air is state ``air``), shaped as a
+    single zone's: its own commands, prediction, slacks, power and energy; ``cost`` stays the
+    building's."""
     u = res.u[:, cols]
-    xs = res.x_pred[:, z].copy() if res.x_pred is not None else np.full(len(u) + 1, math.nan)
+    xs = (res.x_pred[:, air].copy() if res.x_pred is not None
+          else np.full(len(u) + 1, math.nan))
     xs[0] = x0
     s_lo = np.asarray(res.slack_lower)
     s_hi = np.asarray(res.slack_upper)
@@ -257,16 +334,12 @@ class BuildingMPCController:
             raise ConfigError("the building MPC commands actuator powers (command_mode "
                               f"'power'); {opts.command_mode!r} is a single-zone mode")
         model = opts.model
-        if model is None and any(z.model != "1r1c" for z in building.zones):
-            model = "1r1c"  # the graph's two-state default: the building runs 1R1C zones
-        if model not in (None, "1r1c"):
-            raise ConfigError(f"the building MPC runs the 1R1C zone model; model {model!r} is "
-                              "single-zone only for now")
+        if model not in (None, "1r1c", "2state"):
+            raise ConfigError(f"model: expected '1r1c' or '2state' zones, got {model!r}")
         back_off = opts.back_off
         if isinstance(back_off, str) and back_off.partition(":")[0] in ("quantile", "horizon"):
             back_off = None  # their error records are single-output: the graph's margins
-        self.options = dataclasses.replace(opts, model="1r1c", offset_free=False,
-                                           back_off=back_off)
+        self.options = dataclasses.replace(opts, back_off=back_off)
         self.building = building
         self.zones = [MPCController(z, options=self.options) for z in building.zones]
         self.labels = building.labels
@@ -285,8 +358,11 @@ class BuildingMPCController:
                                    for _ in c.setup.actuators], dtype=int)
         self._cols = [np.flatnonzero(self._act_zone == z) for z in range(len(self.zones))]
         self._thetas = self._theta_matrix()
-        lm, self._g = coupled_rc1(self._thetas, self.h, self.setup.dt, self._act_zone,
-                                  names=self.labels)
+        lm, self._g = self._coupled()
+        # each zone's states in the building's state vector, and its air state
+        sizes = [self._block(c).nx for c in self.zones]
+        self._state_off = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self._air = np.array([int(np.flatnonzero(lm.c[z])[0]) for z in range(len(self.zones))])
         self.mpc = EconomicMPC(self.setup, options=self.mpc_options, model=lm)
         self.gain = self.mpc.gain
         self.p_max = self.mpc.p_max
@@ -294,15 +370,47 @@ class BuildingMPCController:
         self.areas = np.array([c.setup.floor_area for c in self.zones])
 
     def _theta_matrix(self) -> np.ndarray:
-        return np.array([c.theta for c in self.zones], dtype=float)
+        """The zones' parameters in force (θ2 for two-state zones, θ for 1R1C), one row each."""
+        return np.array([c.theta2 if c.theta2 is not None else c.theta for c in self.zones],
+                        dtype=float)
+
+    @staticmethod
+    def _block(c: MPCController) -> ZoneBlock:
+        if c.theta2 is None:
+            return rc1_block(c.theta)
+        from semantic_mpc.control.rc2 import continuous2
+
+        a, g = continuous2(c.theta2, c.setup.q_int_air_fraction)
+        return ZoneBlock(a=a, g=g, air=0, c_air=float(c.theta2[3]),
+                         disturbance=c.options.offset_free)
+
+    def _coupled(self) -> tuple[LinearModel, np.ndarray]:
+        return coupled_model([self._block(c) for c in self.zones], self.h, self.setup.dt,
+                             self._act_zone)
 
     def _update_model(self) -> None:
         th = self._theta_matrix()
         if np.array_equal(th, self._thetas):
             return
-        lm, self._g = coupled_rc1(th, self.h, self.setup.dt, self._act_zone, names=self.labels)
+        lm, self._g = self._coupled()
         self.mpc.set_model(lm)
         self._thetas = th
+
+    def _x0(self, begun: list[tuple[ControlDecision, float | None]],
+            horizons: Sequence[Horizon]) -> np.ndarray:
+        """The building's state now: each zone's reading (1R1C), or its filter's state
+        (two-state, corrected with the reading); a zone without a reading its estimate."""
+        x0 = np.empty(int(self._state_off[-1]))
+        for z, (c, (_, good)) in enumerate(zip(self.zones, begun, strict=True)):
+            sl = slice(self._state_off[z], self._state_off[z + 1])
+            if c.kf is not None and c.kf.initialised:
+                x0[sl] = c.kf.x
+                continue
+            t = good if good is not None else c._pred_next
+            if t is None or not math.isfinite(t):
+                t = 0.5 * (horizons[z].t_lower[0] + horizons[z].t_upper[0])
+            x0[sl] = [t, t, 0.0][:sl.stop - sl.start]
+        return x0
 
     def _disturbance(self, horizons: Sequence[Horizon]) -> np.ndarray:
         """(N_c, nz) increments from every zone's own forecasts."""
@@ -350,13 +458,7 @@ class BuildingMPCController:
             begun.append(c.begin_step(k=k, time=time, t_zone=float(t[z]), now=nw[z],
                                       history=hist))
         self._update_model()
-        x0 = np.empty(nz)
-        for z, (_, good) in enumerate(begun):
-            if good is not None:
-                x0[z] = good
-            else:  # no reading: the zone's model estimate (its fallback decides its commands)
-                p = self.zones[z]._pred_next
-                x0[z] = p if math.isfinite(p) else 0.5 * (hz[z].t_lower[0] + hz[z].t_upper[0])
+        x0 = self._x0(begun, hz)
         why = ""
         res: MPCResult | None
         try:
@@ -366,7 +468,8 @@ class BuildingMPCController:
                 u_prev = np.concatenate([c._last_u for c in self.zones])
             lo = np.column_stack([np.asarray(h.t_lower, dtype=float)[:self.n_c] for h in hz])
             hi = np.column_stack([np.asarray(h.t_upper, dtype=float)[:self.n_c] for h in hz])
-            res = self.mpc.solve(t_zone0=float(x0[0]), t_amb=hz[0].t_amb, solar=hz[0].solar,
+            res = self.mpc.solve(t_zone0=float(x0[self._air[0]]), t_amb=hz[0].t_amb,
+                                 solar=hz[0].solar,
                                  q_int=hz[0].q_int, price=hz[0].price, t_lower=lo,
                                  t_upper=hi, x0=x0, w=self._disturbance(hz), u_prev=u_prev)
         except ValidationError as exc:
@@ -377,7 +480,8 @@ class BuildingMPCController:
                 decs.append(out)
                 continue
             zr = (None if res is None else
-                  _zone_result(res, z, self._cols[z], float(x0[z]), self.gain, self.p_max,
+                  _zone_result(res, int(self._air[z]), self._cols[z], float(x0[self._air[z]]),
+                               z, self.gain, self.p_max,
                                np.asarray(hz[0].price, dtype=float), self.setup.dt))
             decs.append(self.zones[z].end_step(k=k, time=time, t_zone=good, out=out, res=zr,
                                                why=why, now=nw[z], horizon=hz[z]))
@@ -393,9 +497,8 @@ class BuildingMPCController:
         for c, s in zip(self.zones, state["zones"], strict=True):
             c.restore(s)
         self.mpc.restore(state["mpc"])
-        self._thetas = np.array(self._theta_matrix())
-        lm, self._g = coupled_rc1(self._thetas, self.h, self.setup.dt, self._act_zone,
-                                  names=self.labels)
+        self._thetas = self._theta_matrix()
+        _, self._g = self._coupled()
 
 
 def make_building_controller(family: str, building: BuildingSetup, *,
