@@ -81,9 +81,11 @@ __all__ = [
 #: Our MPC (issue 12; chosen on the reproduce month only, docs/results.md "Tuning"): the
 #: two-state model with its Kalman filter, offset-free, identified from the first day on, the
 #: band tightened by the 0.99-quantile of the model's own k-step errors (the graph's fixed
-#: back-off as the prior); move suppression is the graph's (smpc:movePenalty).
+#: back-off as the prior); move suppression is the graph's (smpc:movePenalty); the trigger
+#: fires 0.02 K above the error after the last fit (event-relative margin; 0.05 in the policy:
+#: within 0.3 % of SI at every step on that month, examples/tune-reproduce.toml).
 OURS: dict[str, Any] = {"model": "2state", "offset_free": True, "si_start_h": 24.0,
-                        "back_off": "horizon:0.99"}
+                        "back_off": "horizon:0.99", "margin": 0.02}
 PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     # our defaults
     "mpc": ("mpc", dict(OURS)),
