@@ -254,3 +254,40 @@ def test_policy_with_the_multi_step_objective_improves_a_wrong_prior():
     after = window_rmse(policy.theta, data, area=48.0, dt=DT, objective="multi-step", horizon=96)
     assert after < 0.1 * before
     np.testing.assert_allclose(policy.theta.as_tuple(), TRUTH, rtol=0.05)
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+@pytest.mark.parametrize("nan", [False, True])
+def test_one_step_problem_is_bit_identical_to_rc_model(weighted, nan):
+    """The fit's residuals and Jacobian (hoisted for speed) are rc_model's one-step prediction
+    and its Jacobian operation for operation, in the layout least_squares was given before:
+    the closed-loop results stay bit-identical (docs/performance)."""
+    from semantic_mpc.control.identification import _OneStep, _prepare
+    from semantic_mpc.control.rc_model import one_step_jacobian, one_step_predict
+
+    rng = np.random.default_rng(3)
+    n = 400
+    t = 22.0 + rng.normal(0.0, 1.0, n)
+    if nan:
+        t[[5, 170]] = np.nan
+    arrays = _prepare(t, 15.0 + 10.0 * rng.random(n), 2000.0 * rng.random(n) - 1000.0,
+                      5.0 * rng.random(n), 800.0 * rng.random(n))
+    w = rng.random(n) if weighted else None
+    prob = _OneStep(*arrays, 48.0, DT, w)
+    ok = np.isfinite(arrays[0][:-1]) & np.isfinite(arrays[0][1:])
+    sel = np.flatnonzero(ok)
+    sw = np.ones(sel.size) if w is None else np.sqrt(w[sel])
+    inp = dict(t_amb=arrays[1][sel], q_hvac=arrays[2][sel], q_int=arrays[3][sel],
+               solar=arrays[4][sel], area=48.0, dt=DT)
+    for th in (TRUTH, TRUTH * [1.3, 0.7, 0.4]):
+        ref = sw * (arrays[0][sel + 1] - one_step_predict(th, t_zone=arrays[0][sel], **inp))
+        assert np.array_equal(prob.residuals(th), ref)
+        jac = -sw[:, None] * one_step_jacobian(th, t_zone=arrays[0][sel], **inp)
+        assert np.array_equal(prob.jacobian(th), jac)
+        for free in (np.array([True, True, True]), np.array([True, False, True])):
+            want = (jac * th[None, :])[:, free]
+            got = prob.log_jacobian(th, free)
+            assert np.array_equal(got, want)
+            assert got.strides == want.strides  # the layout least_squares' products see
+    with pytest.raises(ValidationError, match="r_w > 0"):
+        prob.residuals(np.array([-1.0, 1e6, 1.0]))

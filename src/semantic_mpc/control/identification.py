@@ -34,8 +34,6 @@ from semantic_mpc.choices import SI_MODES, SI_OBJECTIVES
 from semantic_mpc.control.rc_model import (
     ThetaLike,
     as_theta_array,
-    one_step_jacobian,
-    one_step_predict,
     simulate_jacobian,
 )
 from semantic_mpc.control.setup import ControllerSetup, Theta
@@ -137,7 +135,25 @@ def _prepare(t_zone: Any, t_amb: Any, q_hvac: Any, q_int: Any, solar: Any
     return tuple(out)
 
 
+def _theta_floats(theta: np.ndarray) -> tuple[float, float, float]:
+    """``theta`` as three floats, checked as :func:`as_theta_array` checks it (which raises
+    the error when it is invalid)."""
+    r_w, c_z, alpha = theta.tolist()
+    if not (r_w > 0 and c_z > 0 and alpha >= 0 and math.isfinite(r_w) and math.isfinite(c_z)
+            and math.isfinite(alpha)):
+        as_theta_array(theta)  # raises naming the values
+    return r_w, c_z, alpha
+
+
 class _OneStep:
+    """Eq. 4's residuals on the usable pairs of a window.
+
+    The arithmetic is that of :func:`~semantic_mpc.control.rc_model.one_step_predict` and
+    :func:`~semantic_mpc.control.rc_model.one_step_jacobian`, operation for operation (so the
+    fit is bit-identical to one that calls them), with the per-call argument handling hoisted
+    out: the fit evaluates them a few times per identification, at every step.
+    """
+
     def __init__(self, t_zone: np.ndarray, t_amb: np.ndarray, q_hvac: np.ndarray,
                  q_int: np.ndarray, solar: np.ndarray, area: float, dt: float,
                  weights: np.ndarray | None) -> None:
@@ -146,19 +162,65 @@ class _OneStep:
         for x in (t_amb, q_hvac, q_int, solar):
             ok &= np.isfinite(x[:-1])
         self.n_total = max(n, 0)
-        self.n_used = int(ok.sum())
-        sel = np.flatnonzero(ok)
-        self.x = t_zone[sel]
-        self.y = t_zone[sel + 1]
-        self.inp: dict[str, Any] = dict(t_amb=t_amb[sel], q_hvac=q_hvac[sel], q_int=q_int[sel],
-                                        solar=solar[sel], area=area, dt=dt)
-        self.sw = np.ones(sel.size) if weights is None else np.sqrt(weights[sel])
+        self.n_used = int(np.count_nonzero(ok))
+        if n > 0 and self.n_used == n:  # every pair usable: views, no gathers
+            sel: slice | np.ndarray = slice(0, n)
+            self.x = t_zone[:-1]
+            self.y = t_zone[1:]
+        else:
+            sel = np.flatnonzero(ok)
+            self.x = t_zone[sel]
+            self.y = t_zone[sel + 1]
+        self.area = area
+        self.dt = dt
+        self.t_amb = t_amb[sel]
+        self.q_hvac = q_hvac[sel]
+        self.solar = solar[sel]
+        self.q_int_w = q_int[sel] * area  # [W], as one_step_predict forms it
+        self.sw = None if weights is None else np.sqrt(weights[sel])
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        return self.sw * (self.y - one_step_predict(theta, t_zone=self.x, **self.inp))
+        r_w, c_z, alpha = _theta_floats(theta)
+        a = math.exp(-self.dt / (r_w * c_z))  # discretise()
+        b = r_w * (1.0 - a)
+        pred = a * self.x + b * (self.t_amb / r_w + self.q_hvac + self.q_int_w
+                                 + alpha * self.solar)
+        res = self.y - pred
+        return res if self.sw is None else self.sw * res
+
+    def _prediction_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The columns of ``one_step_jacobian`` (d prediction / d (r_w, c_z, alpha))."""
+        r_w, c_z, alpha = _theta_floats(theta)
+        dt = self.dt
+        a = math.exp(-dt / (r_w * c_z))  # _partials()
+        da_dr = a * dt / (r_w * r_w * c_z)
+        da_dc = a * dt / (r_w * c_z * c_z)
+        one_m_a = 1.0 - a
+        w = self.q_hvac + self.q_int_w + alpha * self.solar
+        gap = self.x - self.t_amb - r_w * w
+        return (da_dr * gap + one_m_a * w, da_dc * gap, one_m_a * r_w * self.solar)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        return -self.sw[:, None] * one_step_jacobian(theta, t_zone=self.x, **self.inp)
+        cols = self._prediction_jacobian(theta)
+        jac = np.empty((self.x.size, 3))
+        for j, c in enumerate(cols):
+            jac[:, j] = c if self.sw is None else self.sw * c
+        return -jac
+
+    def log_jacobian(self, theta: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """``(jacobian(theta) * theta)[:, free]``: the Jacobian in the free log-parameters."""
+        cols = self._prediction_jacobian(theta)
+        th = theta.tolist()
+        idx = np.flatnonzero(free).tolist()
+        # laid out as that indexing lays it out (Fortran order): least_squares' products
+        # with it round differently for another layout
+        buf = np.empty((len(idx), self.x.size))
+        for o, j in enumerate(idx):
+            if self.sw is None:  # (-1 * J) * theta == J * (-theta), exactly
+                np.multiply(cols[j], -th[j], out=buf[o])
+            else:
+                buf[o] = -self.sw * cols[j] * th[j]
+        return buf.T
 
 
 class _MultiStep:
@@ -202,6 +264,10 @@ class _MultiStep:
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         _, s = self._sim(theta)
         return -self.sw[:, None] * s[:, 1:, :].reshape(-1, 3)
+
+    def log_jacobian(self, theta: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """``(jacobian(theta) * theta)[:, free]``: the Jacobian in the free log-parameters."""
+        return (self.jacobian(theta) * theta[None, :])[:, free]
 
 
 def _problem(objective: str, arrays: tuple[np.ndarray, ...], area: float, dt: float,
@@ -286,8 +352,7 @@ def identify(*, theta0: ThetaLike, lower: ThetaLike, upper: ThetaLike, t_zone: A
         return prob.residuals(full(p_free))
 
     def jac(p_free: np.ndarray) -> np.ndarray:
-        th = full(p_free)
-        return (prob.jacobian(th) * th[None, :])[:, free]
+        return prob.log_jacobian(full(p_free), free)
 
     from scipy.optimize import least_squares
 
