@@ -240,6 +240,9 @@ def _vector(name: str, value: Any, n: int) -> np.ndarray:
     if arr.shape != (n,):
         raise ValidationError(f"{name}: expected {n} values (the horizon N_c), got shape "
                               f"{arr.shape}")
+    lo, hi = PLAUSIBLE[name]
+    if lo <= arr.min() and arr.max() <= hi:  # all finite and plausible (NaN fails both)
+        return arr
     bad = ~np.isfinite(arr)
     if bad.any():
         raise ValidationError(f"{name}: non-finite value {float(arr[bad][0])!r} at index "
@@ -370,7 +373,7 @@ def _band(name: str, value: Any, n: int, ny: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if ny == 1 or arr.ndim < 2:
         col = _vector(name, arr.reshape(-1) if arr.size != 1 else arr, n)
-        return np.repeat(col[:, None], ny, axis=1)
+        return col[:, None] if ny == 1 else np.repeat(col[:, None], ny, axis=1)
     if arr.shape != (n, ny):
         raise ValidationError(f"{name}: expected shape ({n}, {ny}) for {ny} outputs, got "
                               f"{arr.shape}")
@@ -611,6 +614,10 @@ class EconomicMPC:
         self._has_basis = False
 
     # -- in-place updates --------------------------------------------------------------------
+    #: set_theta's coefficient positions, built at its first call
+    _theta_layout: tuple[tuple[int, int, int], list[tuple[int, int]],
+                         list[tuple[int, int]]] | None = None
+
     def set_theta(self, theta: ThetaLike) -> None:
         """Change the 1R1C parameters: updates the dynamics coefficients in place."""
         th = as_theta_array(theta, name="theta")
@@ -619,16 +626,25 @@ class EconomicMPC:
         if not self._rc1:
             raise SolverError("set_theta: this MPC runs a general linear model; use set_model")
         d = discretise(th, self.dt)
-        h = self._h
+        # HiGHS changes one coefficient per call (no batched update in highspy 1.16): the
+        # (row, column) pairs are built once and the loop does nothing else
         n, m = self.n, self.m
-        _, cx, _, _ = self._cols()
+        layout = self._theta_layout
+        if layout is None or layout[0] != (n, m, self._cols()[1]):
+            _, cx, _, _ = self._cols()
+            layout = self._theta_layout = (
+                (n, m, cx),
+                [(i, i * m + j) for i in range(n) for j in range(m)],  # u[i, j]: -b gain_j
+                [(i, cx + i - 1) for i in range(1, n)])                # x[i]: -a
+        change = self._h.changeCoeff
         if d.b != self._disc.b:
-            for i in range(n):
-                for j in range(m):
-                    h.changeCoeff(i, i * m + j, -d.b * self.gain[j])
+            for (row, col), v in zip(layout[1], np.tile(-d.b * self.gain, n).tolist(),
+                                     strict=True):
+                change(row, col, v)
         if d.a != self._disc.a:
-            for i in range(1, n):
-                h.changeCoeff(i, cx + i - 1, -d.a)
+            v = -d.a
+            for row, col in layout[2]:
+                change(row, col, v)
         self.theta = th
         self._disc = d
         self.model = rc1_model(th, self.dt, self.m)
@@ -890,9 +906,11 @@ class EconomicMPC:
         x = np.asarray(h.getSolution().col_value)
         _, cx, cl, ch = self._cols()
         u = np.clip(x[:cx].reshape(n, m), 0.0, 1.0)
-        if self.options.net_opposing:
+        if self.options.net_opposing and self._opposing(u):
             u = net_opposing(u, self.gain)
-        xs = np.vstack([x_0[None, :], x[cx:cl].reshape(n, nx)])
+        xs = np.empty((n + 1, nx))
+        xs[0] = x_0
+        xs[1:] = x[cx:cl].reshape(n, nx)
         y = xs @ self.model.c[0]
         y[0] = float(t_zone0)
         power = u @ self.p_max
@@ -909,6 +927,16 @@ class EconomicMPC:
             q_hvac=u @ self.gain, backoff=backoff, solve_time=solve_time,
             total_time=_time.perf_counter() - t_start,
             iterations=int(info.simplex_iteration_count), x_pred=xs)
+
+    def _opposing(self, u: np.ndarray) -> bool:
+        """Whether a step of the plan ``u`` (N, m) has a heater and a cooler on at once (else
+        :func:`net_opposing` leaves it as it is: its delivered heats are sums of positive
+        terms, each on only when its command is)."""
+        heat, cool = self.gain > 0, self.gain < 0
+        if not heat.any() or not cool.any():
+            return False
+        on = u > 0.0
+        return bool((on[:, heat].any(axis=1) & on[:, cool].any(axis=1)).any())
 
     def _run(self) -> Any:
         """One HiGHS run; returns the model status. HiGHS's time limit counts the object's
