@@ -349,8 +349,12 @@ class MPCController:
     def _rmse(self) -> float:
         if self._n_err < self.n_t:
             return math.nan
-        e = self._errors[np.isfinite(self._errors)]
-        return float(np.sqrt(np.mean(e * e))) if e.size else math.nan
+        e = self._errors
+        if not np.isfinite(e).all():
+            e = e[np.isfinite(e)]
+        if not e.size:
+            return math.nan
+        return float(np.sqrt(np.add.reduce(e * e) / e.size))  # np.mean's own arithmetic
 
     def _si_data(self, history: History, k: int) -> SIData:
         """SIData of samples k-n..k (n = N_s, or k when shorter)."""

@@ -490,6 +490,7 @@ class SIPolicy:
         self.n_failed = 0
         self.si_time = 0.0
         self.history: list[SIDecision] = []
+        self._rmse_cache: tuple[SIData, _OneStep, dict[bytes, float]] | None = None
         # event-relative state
         self.reference: float | None = None
         self._ref_k: int | None = None
@@ -498,12 +499,38 @@ class SIPolicy:
 
     # -- helpers -----------------------------------------------------------------------------
     def _rmse(self, theta: Theta, data: SIData) -> float:
-        return trigger_rmse(theta, **data.arrays(), area=self.setup.floor_area,
-                            dt=self.setup.dt)
+        return self._one_step_rmse(theta, data)
 
     def _fit_rmse(self, theta: Theta, data: SIData) -> float:
+        if self.objective == "one-step":
+            return self._one_step_rmse(theta, data)
         return window_rmse(theta, data, area=self.setup.floor_area, dt=self.setup.dt,
                            objective=self.objective, horizon=self.horizon)
+
+    def _one_step_rmse(self, theta: Theta, data: SIData) -> float:
+        """:func:`trigger_rmse` (= the one-step :func:`window_rmse`) of ``theta`` on ``data``.
+
+        A decision measures the trigger window up to three times (the trigger, then the θ in
+        force and the fit compared on it): the window's residual problem and each θ's RMSE are
+        kept for the decision (:meth:`decide` clears them)."""
+        c = self._rmse_cache
+        if c is None or c[0] is not data:
+            t_z, t_a, q_h, q_i, sol = _prepare(**data.arrays())
+            c = self._rmse_cache = (data, _OneStep(t_z, t_a, q_h, q_i, sol,
+                                                   float(self.setup.floor_area),
+                                                   float(self.setup.dt), None), {})
+        th = as_theta_array(theta)
+        key = th.tobytes()
+        value = c[2].get(key)
+        if value is None:
+            prob = c[1]
+            if prob.n_used == 0:
+                value = math.nan
+            else:
+                r = prob.residuals(th)
+                value = float(np.sqrt(np.mean(r * r)))
+            c[2][key] = value
+        return value
 
     def _identify(self, data: SIData) -> SIResult:
         """One identification on ``data`` from the θ in force (subclasses fit other models)."""
@@ -595,6 +622,12 @@ class SIPolicy:
         the last N_s+1 samples; the last sample is the current one, its inputs unused).
         ``rmse`` [K]: the caller's running RMSE of the last N_t one-step errors (a filter's
         innovations), used instead of recomputing it on the window when given and finite."""
+        try:
+            return self._decide(k, window, rmse)
+        finally:
+            self._rmse_cache = None
+
+    def _decide(self, k: int, window: SIData, rmse: float | None) -> SIDecision:
         n = len(window)
         given = rmse if rmse is not None and math.isfinite(rmse) else None
         rmse = math.nan

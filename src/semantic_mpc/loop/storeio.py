@@ -87,6 +87,7 @@ class StoreIO:
         self._tries = 0
         self.n_outages = 0
         self.times = times
+        self._stamps = list(times)  # times[k] without a pandas lookup per point written
         self.dt = setup.dt
         self.dist = disturbances
         ids = point_ids(setup)
@@ -169,14 +170,15 @@ class StoreIO:
 
     def record_state(self, k: int, t_meas: float) -> None:
         """Write the measured temperature of step k (buffered) and keep it in the window."""
-        self.add(self.temp_id, self.times[k], t_meas)
+        self.add(self.temp_id, self._stamps[k], t_meas)
         self._t_zone[k] = t_meas
         self._have_t[k] = True
 
     def record_commands(self, k: int, u: np.ndarray) -> None:
         """Write the commands of step k (buffered) and keep them in the window."""
+        ts = self._stamps[k]
         for ident, v in zip(self.act_ids, u, strict=True):
-            self.add(ident, self.times[k], v)
+            self.add(ident, ts, v)
         self._u[k] = u
         self._have_u[k] = True
 
