@@ -251,14 +251,13 @@ def _vector(name: str, value: Any, n: int, kind: str | None = None) -> np.ndarra
     if arr.shape != (n,):
         raise ValidationError(f"{name}: expected {n} values (the horizon N_c), got shape "
                               f"{arr.shape}")
-    lo, hi = PLAUSIBLE[name]
+    lo, hi = PLAUSIBLE[kind or name]
     if lo <= arr.min() and arr.max() <= hi:  # all finite and plausible (NaN fails both)
         return arr
     bad = ~np.isfinite(arr)
     if bad.any():
         raise ValidationError(f"{name}: non-finite value {float(arr[bad][0])!r} at index "
                               f"{int(np.flatnonzero(bad)[0])} of the forecast")
-    lo, hi = PLAUSIBLE[kind or name]
     out = (arr < lo) | (arr > hi)
     if out.any():
         i = int(np.flatnonzero(out)[0])
