@@ -122,7 +122,12 @@ def _prepare(t_zone: Any, t_amb: Any, q_hvac: Any, q_int: Any, solar: Any
     t_zone = np.asarray(t_zone, dtype=float).reshape(-1)
     n = t_zone.size
     out = [t_zone]
-    for name, x in (("t_amb", t_amb), ("q_hvac", q_hvac), ("q_int", q_int), ("solar", solar)):
+    for name, x in (("t_amb", t_amb), ("q_hvac", q_hvac), ("q_int", q_int),
+                    ("solar", solar)):
+        if (type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.size == n
+                and n > 1):  # already what the lines below make of it (an SIData's arrays)
+            out.append(x)
+            continue
         arr = np.atleast_1d(np.asarray(x, dtype=float)).reshape(-1)
         if arr.size == 1:
             arr = np.full(n, arr.item())
@@ -286,6 +291,11 @@ def _problem(objective: str, arrays: tuple[np.ndarray, ...], area: float, dt: fl
 
 
 def _theta(x: Any, name: str) -> np.ndarray:
+    if isinstance(x, Theta):  # as as_theta_array makes it, without its array checks
+        r_w, c_z, alpha = v = x.as_tuple()
+        if (r_w > 0 and c_z > 0 and alpha >= 0 and math.isfinite(r_w) and math.isfinite(c_z)
+                and math.isfinite(alpha)):
+            return np.array(v, dtype=float)
     try:
         return as_theta_array(x, name=name)
     except ValidationError as exc:
