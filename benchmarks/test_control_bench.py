@@ -115,3 +115,59 @@ def test_bench_si_2state_meets_target():
     assert si["theta_rel_err"] <= 0.05
     assert si["rmse_fit"] <= si["rmse_truth"] + 1e-4
     assert si["si_cpu_p50_ms"] <= 30.0
+
+
+def test_si_policy_every_step(benchmark):
+    """SI at every step (``semantic-mpc bench loop``'s policy) on a 7-day window sliding over
+    48 steps: each decision's fit is identify() from the θ in force on the same window, bit for
+    bit, and its trigger RMSE is eq. 5's (the policy's hoisted residuals must keep both)."""
+    from semantic_mpc.control.identification import SIData, SIPolicy, trigger_rmse
+
+    setup = bench_setup()
+    n_s, n_t, steps = setup.n_s, setup.n_t, 48
+    data = si_dataset(n_samples=n_s + 1 + steps)
+    area = float(data.pop("area"))
+    full = SIData(**data)
+    wins = [full[k - n_s:k + 1] for k in range(n_s, n_s + steps)]
+
+    def run():
+        policy = SIPolicy(setup, mode="every_step")
+        before = []
+        decisions = []
+        for i, w in enumerate(wins):
+            before.append(policy.theta)
+            decisions.append(policy.decide(n_s + i, w))
+        return before, decisions
+
+    before, decisions = benchmark.pedantic(run, rounds=3, iterations=1)
+    for th0, w, dec in zip(before, wins, decisions, strict=True):
+        assert dec.triggered and dec.si is not None and dec.si.success
+        ref = identify(theta0=th0, lower=setup.theta_lower, upper=setup.theta_upper,
+                       **w.arrays(), area=area, dt=setup.dt)
+        assert dec.si.theta == ref.theta and dec.si.cost == ref.cost
+        assert dec.rmse == trigger_rmse(th0, **w.tail(n_t + 1).arrays(), area=area,
+                                        dt=setup.dt)
+    np.testing.assert_allclose(decisions[-1].theta.as_tuple(), THETA_BESTEST, rtol=0.05)
+
+
+def test_mpc_theta_every_step(benchmark, instances):
+    """The MPC with θ changing at every solve (set_theta's in-place coefficient updates, as
+    with SI at every step): the last solve matches linprog on the model of its θ."""
+    setup, insts = instances
+    from semantic_mpc.control.bench import bench_setup as _setup
+
+    mpc = EconomicMPC(setup)
+    base = np.array(THETA_BESTEST)
+    it = iter(range(10**9))
+    last: dict[str, object] = {}
+
+    def step():
+        k = next(it)
+        th = base * (1.0 + 0.05 * np.sin([0.1 * k, 0.07 * k, 0.13 * k]))
+        last["theta"], last["k"] = th, k % len(insts)
+        return mpc.solve(**insts[k % len(insts)].kwargs(), theta=th)
+
+    res = benchmark(step)
+    assert res.success
+    ref = solve_linprog(_setup(theta=tuple(last["theta"])), insts[last["k"]])
+    assert res.cost == pytest.approx(ref, rel=1e-6)
