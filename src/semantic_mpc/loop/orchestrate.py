@@ -1,7 +1,8 @@
 """An experiment end to end: the graph into its store, one setup per (capacity, solar) mode
-from the integration layer, every controller in its own process
-(:class:`~concurrent.futures.ProcessPoolExecutor`, one EnergyPlus simulation per process, the
-most expensive runs first), the comparison, ``kpis.json`` / ``kpis.md`` and the report.
+from the integration layer, the controllers in parallel processes
+(:class:`~concurrent.futures.ProcessPoolExecutor`, the most expensive runs first; with one
+worker, one after the other in this process), the comparison, ``kpis.json`` / ``kpis.md`` and
+the report.
 
 The time-series store is per controller (same IDs, separate databases: :func:`store_url_for`).
 """
@@ -280,7 +281,9 @@ def run_experiment(
     rank = {"every_step": 0, "event": 1, "periodic": 2, "event-relative": 3, "never": 4}
     jobs.sort(key=lambda j: rank.get(getattr(j["controller"].options, "si_mode", ""), 5))
     n_workers = max(1, min(workers or exp.workers, len(jobs)))
-    if jobs and n_workers == 1 and exp.plant.kind != "energyplus":
+    if jobs and n_workers == 1:  # in this process: no interpreter to spawn and re-import
+        # (~2.5 s of `bench loop`); an EnergyPlus plant runs its engine in a worker process of
+        # its own either way (plant.energyplus), and the results are the same bit for bit
         for job in jobs:
             job["progress"] = progress
             runs[job["controller"].name] = _worker(job)
