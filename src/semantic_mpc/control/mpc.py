@@ -931,18 +931,17 @@ class EconomicMPC:
         y[0] = float(t_zone0)
         power = u @ self.p_max
         energy = float(power.sum() * self.dt / _J_PER_KWH)
-        info = h.getInfo()
         s_lo = np.maximum(x[cl:ch].reshape(n, ny), 0.0)
         s_hi = np.maximum(x[ch:ch + n * ny].reshape(n, ny), 0.0)
         return MPCResult(
             status="optimal", success=True, message="optimal",
             u=u, t_pred=y, slack_lower=s_lo[:, 0] if ny == 1 else s_lo,
             slack_upper=s_hi[:, 0] if ny == 1 else s_hi,
-            cost=float(info.objective_function_value),
+            cost=float(h.getObjectiveValue()),  # = getInfo()'s, without copying the info
             energy_cost=float(self._cost_u @ u.reshape(-1)), energy=energy, power=power,
             q_hvac=u @ self.gain, backoff=backoff, solve_time=solve_time,
             total_time=_time.perf_counter() - t_start,
-            iterations=int(info.simplex_iteration_count), x_pred=xs)
+            iterations=int(h.getInfoValue("simplex_iteration_count")[1]), x_pred=xs)
 
     def _opposing(self, u: np.ndarray) -> bool:
         """Whether a step of the plan ``u`` (N, m) has a heater and a cooler on at once (else
