@@ -34,8 +34,6 @@ from semantic_mpc.choices import SI_MODES, SI_OBJECTIVES
 from semantic_mpc.control.rc_model import (
     ThetaLike,
     as_theta_array,
-    one_step_jacobian,
-    one_step_predict,
     simulate_jacobian,
 )
 from semantic_mpc.control.setup import ControllerSetup, Theta
@@ -124,7 +122,12 @@ def _prepare(t_zone: Any, t_amb: Any, q_hvac: Any, q_int: Any, solar: Any
     t_zone = np.asarray(t_zone, dtype=float).reshape(-1)
     n = t_zone.size
     out = [t_zone]
-    for name, x in (("t_amb", t_amb), ("q_hvac", q_hvac), ("q_int", q_int), ("solar", solar)):
+    for name, x in (("t_amb", t_amb), ("q_hvac", q_hvac), ("q_int", q_int),
+                    ("solar", solar)):
+        if (type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.size == n
+                and n > 1):  # already what the lines below make of it (an SIData's arrays)
+            out.append(x)
+            continue
         arr = np.atleast_1d(np.asarray(x, dtype=float)).reshape(-1)
         if arr.size == 1:
             arr = np.full(n, arr.item())
@@ -137,7 +140,25 @@ def _prepare(t_zone: Any, t_amb: Any, q_hvac: Any, q_int: Any, solar: Any
     return tuple(out)
 
 
+def _theta_floats(theta: np.ndarray) -> tuple[float, float, float]:
+    """``theta`` as three floats, checked as :func:`as_theta_array` checks it (which raises
+    the error when it is invalid)."""
+    r_w, c_z, alpha = theta.tolist()
+    if not (r_w > 0 and c_z > 0 and alpha >= 0 and math.isfinite(r_w) and math.isfinite(c_z)
+            and math.isfinite(alpha)):
+        as_theta_array(theta)  # raises naming the values
+    return r_w, c_z, alpha
+
+
 class _OneStep:
+    """Eq. 4's residuals on the usable pairs of a window.
+
+    The arithmetic is that of :func:`~semantic_mpc.control.rc_model.one_step_predict` and
+    :func:`~semantic_mpc.control.rc_model.one_step_jacobian`, operation for operation (so the
+    fit is bit-identical to one that calls them), with the per-call argument handling hoisted
+    out: the fit evaluates them a few times per identification, at every step.
+    """
+
     def __init__(self, t_zone: np.ndarray, t_amb: np.ndarray, q_hvac: np.ndarray,
                  q_int: np.ndarray, solar: np.ndarray, area: float, dt: float,
                  weights: np.ndarray | None) -> None:
@@ -146,19 +167,65 @@ class _OneStep:
         for x in (t_amb, q_hvac, q_int, solar):
             ok &= np.isfinite(x[:-1])
         self.n_total = max(n, 0)
-        self.n_used = int(ok.sum())
-        sel = np.flatnonzero(ok)
-        self.x = t_zone[sel]
-        self.y = t_zone[sel + 1]
-        self.inp: dict[str, Any] = dict(t_amb=t_amb[sel], q_hvac=q_hvac[sel], q_int=q_int[sel],
-                                        solar=solar[sel], area=area, dt=dt)
-        self.sw = np.ones(sel.size) if weights is None else np.sqrt(weights[sel])
+        self.n_used = int(np.count_nonzero(ok))
+        if n > 0 and self.n_used == n:  # every pair usable: views, no gathers
+            sel: slice | np.ndarray = slice(0, n)
+            self.x = t_zone[:-1]
+            self.y = t_zone[1:]
+        else:
+            sel = np.flatnonzero(ok)
+            self.x = t_zone[sel]
+            self.y = t_zone[sel + 1]
+        self.area = area
+        self.dt = dt
+        self.t_amb = t_amb[sel]
+        self.q_hvac = q_hvac[sel]
+        self.solar = solar[sel]
+        self.q_int_w = q_int[sel] * area  # [W], as one_step_predict forms it
+        self.sw = None if weights is None else np.sqrt(weights[sel])
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        return self.sw * (self.y - one_step_predict(theta, t_zone=self.x, **self.inp))
+        r_w, c_z, alpha = _theta_floats(theta)
+        a = math.exp(-self.dt / (r_w * c_z))  # discretise()
+        b = r_w * (1.0 - a)
+        pred = a * self.x + b * (self.t_amb / r_w + self.q_hvac + self.q_int_w
+                                 + alpha * self.solar)
+        res = self.y - pred
+        return res if self.sw is None else self.sw * res
+
+    def _prediction_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The columns of ``one_step_jacobian`` (d prediction / d (r_w, c_z, alpha))."""
+        r_w, c_z, alpha = _theta_floats(theta)
+        dt = self.dt
+        a = math.exp(-dt / (r_w * c_z))  # _partials()
+        da_dr = a * dt / (r_w * r_w * c_z)
+        da_dc = a * dt / (r_w * c_z * c_z)
+        one_m_a = 1.0 - a
+        w = self.q_hvac + self.q_int_w + alpha * self.solar
+        gap = self.x - self.t_amb - r_w * w
+        return (da_dr * gap + one_m_a * w, da_dc * gap, one_m_a * r_w * self.solar)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        return -self.sw[:, None] * one_step_jacobian(theta, t_zone=self.x, **self.inp)
+        cols = self._prediction_jacobian(theta)
+        jac = np.empty((self.x.size, 3))
+        for j, c in enumerate(cols):
+            jac[:, j] = c if self.sw is None else self.sw * c
+        return -jac
+
+    def log_jacobian(self, theta: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """``(jacobian(theta) * theta)[:, free]``: the Jacobian in the free log-parameters."""
+        cols = self._prediction_jacobian(theta)
+        th = theta.tolist()
+        idx = np.flatnonzero(free).tolist()
+        # laid out as that indexing lays it out (Fortran order): least_squares' products
+        # with it round differently for another layout
+        buf = np.empty((len(idx), self.x.size))
+        for o, j in enumerate(idx):
+            if self.sw is None:  # (-1 * J) * theta == J * (-theta), exactly
+                np.multiply(cols[j], -th[j], out=buf[o])
+            else:
+                buf[o] = -self.sw * cols[j] * th[j]
+        return buf.T
 
 
 class _MultiStep:
@@ -203,6 +270,10 @@ class _MultiStep:
         _, s = self._sim(theta)
         return -self.sw[:, None] * s[:, 1:, :].reshape(-1, 3)
 
+    def log_jacobian(self, theta: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """``(jacobian(theta) * theta)[:, free]``: the Jacobian in the free log-parameters."""
+        return (self.jacobian(theta) * theta[None, :])[:, free]
+
 
 def _problem(objective: str, arrays: tuple[np.ndarray, ...], area: float, dt: float,
              weights: np.ndarray | None, horizon: int | None):
@@ -220,6 +291,11 @@ def _problem(objective: str, arrays: tuple[np.ndarray, ...], area: float, dt: fl
 
 
 def _theta(x: Any, name: str) -> np.ndarray:
+    if isinstance(x, Theta):  # as as_theta_array makes it, without its array checks
+        r_w, c_z, alpha = v = x.as_tuple()
+        if (r_w > 0 and c_z > 0 and alpha >= 0 and math.isfinite(r_w) and math.isfinite(c_z)
+                and math.isfinite(alpha)):
+            return np.array(v, dtype=float)
     try:
         return as_theta_array(x, name=name)
     except ValidationError as exc:
@@ -286,8 +362,7 @@ def identify(*, theta0: ThetaLike, lower: ThetaLike, upper: ThetaLike, t_zone: A
         return prob.residuals(full(p_free))
 
     def jac(p_free: np.ndarray) -> np.ndarray:
-        th = full(p_free)
-        return (prob.jacobian(th) * th[None, :])[:, free]
+        return prob.log_jacobian(full(p_free), free)
 
     from scipy.optimize import least_squares
 
@@ -425,6 +500,7 @@ class SIPolicy:
         self.n_failed = 0
         self.si_time = 0.0
         self.history: list[SIDecision] = []
+        self._rmse_cache: tuple[SIData, _OneStep, dict[bytes, float]] | None = None
         # event-relative state
         self.reference: float | None = None
         self._ref_k: int | None = None
@@ -433,12 +509,38 @@ class SIPolicy:
 
     # -- helpers -----------------------------------------------------------------------------
     def _rmse(self, theta: Theta, data: SIData) -> float:
-        return trigger_rmse(theta, **data.arrays(), area=self.setup.floor_area,
-                            dt=self.setup.dt)
+        return self._one_step_rmse(theta, data)
 
     def _fit_rmse(self, theta: Theta, data: SIData) -> float:
+        if self.objective == "one-step":
+            return self._one_step_rmse(theta, data)
         return window_rmse(theta, data, area=self.setup.floor_area, dt=self.setup.dt,
                            objective=self.objective, horizon=self.horizon)
+
+    def _one_step_rmse(self, theta: Theta, data: SIData) -> float:
+        """:func:`trigger_rmse` (= the one-step :func:`window_rmse`) of ``theta`` on ``data``.
+
+        A decision measures the trigger window up to three times (the trigger, then the θ in
+        force and the fit compared on it): the window's residual problem and each θ's RMSE are
+        kept for the decision (:meth:`decide` clears them)."""
+        c = self._rmse_cache
+        if c is None or c[0] is not data:
+            t_z, t_a, q_h, q_i, sol = _prepare(**data.arrays())
+            c = self._rmse_cache = (data, _OneStep(t_z, t_a, q_h, q_i, sol,
+                                                   float(self.setup.floor_area),
+                                                   float(self.setup.dt), None), {})
+        th = as_theta_array(theta)
+        key = th.tobytes()
+        value = c[2].get(key)
+        if value is None:
+            prob = c[1]
+            if prob.n_used == 0:
+                value = math.nan
+            else:
+                r = prob.residuals(th)
+                value = float(np.sqrt(np.mean(r * r)))
+            c[2][key] = value
+        return value
 
     def _identify(self, data: SIData) -> SIResult:
         """One identification on ``data`` from the θ in force (subclasses fit other models)."""
@@ -530,6 +632,12 @@ class SIPolicy:
         the last N_s+1 samples; the last sample is the current one, its inputs unused).
         ``rmse`` [K]: the caller's running RMSE of the last N_t one-step errors (a filter's
         innovations), used instead of recomputing it on the window when given and finite."""
+        try:
+            return self._decide(k, window, rmse)
+        finally:
+            self._rmse_cache = None
+
+    def _decide(self, k: int, window: SIData, rmse: float | None) -> SIDecision:
         n = len(window)
         given = rmse if rmse is not None and math.isfinite(rmse) else None
         rmse = math.nan
