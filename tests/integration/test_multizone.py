@@ -18,7 +18,7 @@ from rdflib import Graph
 
 from semantic_mpc.bim.convert import ifc_to_graph
 from semantic_mpc.control.building import BuildingSetup
-from semantic_mpc.errors import ConfigError, GraphError, ValidationError
+from semantic_mpc.errors import ConfigError, GraphError
 from semantic_mpc.graph.spec import read_spec, spec_to_graph
 from semantic_mpc.graph.store import GraphStore, open_graph_store
 from semantic_mpc.integration.multizone import building_setup
