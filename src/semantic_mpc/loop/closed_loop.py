@@ -20,7 +20,6 @@ import dataclasses
 import json
 import logging
 import math
-import os
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -44,6 +43,10 @@ from semantic_mpc.loop.disturbances import run_disturbances
 from semantic_mpc.loop.experiment import ControllerConfig, PlantConfig
 from semantic_mpc.loop.kpi import KPIs, compute_kpis
 from semantic_mpc.loop.stale_fallback import StaleReadFallback, plant_fallback, plant_stale_s
+from semantic_mpc.loop.steptrace import ZoneActuators, record_step
+from semantic_mpc.loop.steptrace import checkpoint_step as _checkpoint_step
+from semantic_mpc.loop.steptrace import redact as _redact
+from semantic_mpc.loop.steptrace import rss_mb as _rss_mb
 from semantic_mpc.loop.storeio import StoreIO, StoreOutage, open_store
 from semantic_mpc.plant.base import Command
 
@@ -70,6 +73,11 @@ class RunResult:
     trace_path: Path | None = None
     kpi_path: Path | None = None
     timing: dict[str, Any] = field(default_factory=dict)
+    #: a building run (:func:`~semantic_mpc.loop.building_loop.run_building_loop`): each
+    #: zone's KPIs by label (``kpis`` holds the building totals) and the values the plant
+    #: generator assumed ({"what", "where", "value", "why"} or the plant's own keys)
+    zones: dict[str, KPIs] = field(default_factory=dict)
+    defaults: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _warm_up(pl: Any, m: Any, setup: ControllerSetup, *, start: pd.Timestamp, n: int,
@@ -152,31 +160,6 @@ def _attach_plant(ctrl: Any, controller: ControllerConfig, plant: PlantConfig | 
     ctrl.attach_plant(_PlantAccess(plant_obj, offset=offset, q_int_w=q_int_w))
 
 
-def _redact(url: str) -> str:
-    """A store URL without credentials (user:password@), for messages."""
-    head, sep, rest = url.partition("://")
-    if sep and "@" in rest:
-        return f"{head}://***@{rest.split('@', 1)[1]}"
-    return url
-
-
-def _rss_mb() -> float:
-    """The process's resident memory [MB] now (Linux /proc; NaN elsewhere)."""
-    try:
-        with open("/proc/self/statm", encoding="ascii") as f:
-            pages = int(f.read().split()[1])
-    except (OSError, ValueError, IndexError):
-        return math.nan
-    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
-
-
-def _checkpoint_step(out: Path) -> int:
-    ck = out / "checkpoint.json"
-    if not ck.is_file():
-        return 0
-    return int(json.loads(ck.read_text(encoding="utf-8")).get("k", 0))
-
-
 def run_closed_loop(
     *,
     setup: ControllerSetup,
@@ -251,11 +234,8 @@ def run_closed_loop(
     n_c = setup.n_c
     rng = np.random.default_rng(seed)
     noise = rng.normal(0.0, sensor_noise, n + 1) if sensor_noise > 0 else np.zeros(n + 1)
-    gain = np.array([a.efficiency * a.q_max for a in setup.actuators])
-    by_kind: dict[str, list[int]] = {}  # actuator kind -> indices, for the trace's u_<kind>
-    for i, a in enumerate(setup.actuators):
-        by_kind.setdefault(a.kind, []).append(i)
-    p_max = np.abs(np.array([a.q_max for a in setup.actuators]))
+    act = ZoneActuators.of(setup)
+    gain = act.gain
     area = setup.floor_area
     band_lo, band_hi = dist.extra["band_lower"], dist.extra["band_upper"]
     meta = {"controller": name, "kind": controller.kind, "options": controller.options_dict(),
@@ -394,40 +374,9 @@ def run_closed_loop(
                 t_true = float(m.t_zone)
                 if io.occ_id is not None and "occupancy" in dist.extra:
                     io.add(io.occ_id, t_k, dist.extra["occupancy"][k])
-                contrib = gain * u
-                row = trace
-                row["t_zone"][k] = t_true
-                row["t_meas"][k] = t_true + noise[k + 1]
-                row["t_lower"][k] = dist.t_lower[k]
-                row["t_upper"][k] = dist.t_upper[k]
-                row["occupied"][k] = dist.occupied[k]
-                row["price"][k] = dist.price[k]
-                row["p_el"][k] = float(p_max @ u)
-                row["q_hvac"][k] = float(m.q_hvac)
-                row["q_heat"][k] = float(contrib[contrib > 0].sum())
-                row["q_cool"][k] = float(-contrib[contrib < 0].sum())
-                for kind, idx in by_kind.items():  # the largest share of a kind
-                    row[f"u_{kind}"][k] = float(np.max(u[idx]))
-                row["t_amb"][k] = dist.t_amb[k]
-                row["solar"][k] = dist.solar[k]
-                row["q_int"][k] = q_int
-                row["pred_1"][k] = dec.pred_1
-                row["pred_nc"][k] = dec.pred_nc
-                row["si"][k] = dec.si
-                row["si_eligible"][k] = dec.si_eligible
-                row["si_accepted"][k] = dec.si_accepted
-                row["rmse"][k] = dec.rmse
-                row["threshold"][k] = dec.threshold
-                row["r_w"][k], row["c_z"][k], row["alpha"][k] = dec.theta
-                row["solve_ms"][k] = dec.solve_ms
-                row["ctrl_ms"][k] = (c1 - c0) * 1000.0
-                row["fallback"][k] = bool(dec.fallback)
-                row["sensor_fault"][k] = bool(dec.sensor_fault)
-                row["stale"][k] = dec.stale or age > 0.0
-                row["solver_failed"][k] = dec.status == "solver-failed"
-                row["si_failed"][k] = bool(dec.si and dec.si_event is not None
-                                           and dec.si_event.si is not None
-                                           and not dec.si_event.si.success)
+                record_step(trace, k, act=act, dist=dist, u=u, dec=dec, t_zone=t_true,
+                            t_meas=t_true + noise[k + 1], q_hvac=float(m.q_hvac), q_int=q_int,
+                            ctrl_ms=(c1 - c0) * 1000.0, stale=dec.stale or age > 0.0)
                 if (k + 1) % flush_every == 0:
                     io.flush()
                 if ((k + 1) % checkpoint_every == 0 or k + 1 == n) and io.flush(

@@ -32,6 +32,7 @@ The per-step input is a *trace* DataFrame with the columns listed in :data:`TRAC
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -44,6 +45,7 @@ from semantic_mpc.errors import ValidationError
 
 __all__ = [
     "KPIs",
+    "building_kpis",
     "ORACLE",
     "ORACLE_BASELINE",
     "SWITCH_THRESHOLD",
@@ -241,6 +243,54 @@ def compute_kpis(
         switches_per_day_max=max(switches.values()) if switches else math.nan,
         simultaneous_steps=simultaneous,
     )
+
+
+def building_kpis(zones: dict[str, KPIs], *, trace: pd.DataFrame, dt: float,
+                  floor_area: float, wall_s: float = math.nan) -> KPIs:
+    """The building's totals of a multi-zone run from its zones' KPIs.
+
+    Sums over the zones: cost, energy, thermal discomfort (all, occupied, below, above), SI
+    runs and eligible steps, fallback / failure / simultaneous steps; the worst zone's
+    ``max_violation_k`` and ``switches_per_day_max``. From the building's own ``trace``
+    (summed purchased power ``p_el`` [W], ``price``, the controller's ``solve_ms`` /
+    ``ctrl_ms`` per step): the 15-minute peak of the summed power (not the sum of the
+    zones' peaks), solve-time percentiles and the time ratio. ``energy_kwh_m2`` and
+    ``peak_kw_m2`` divide by the zones' total ``floor_area`` [m2]; the prediction RMSEs are
+    the root mean square of the zones' (every zone has one error per step).
+    """
+    if not zones:
+        raise ValidationError("zones: expected the KPIs of at least one zone")
+    ks = list(zones.values())
+    base = compute_kpis(trace, dt=dt, floor_area=floor_area, wall_s=wall_s)
+
+    def total(key: str) -> Any:
+        return sum(getattr(k, key) for k in ks)
+
+    def rms(key: str) -> float:
+        v = np.array([getattr(k, key) for k in ks], dtype=float)
+        v = v[np.isfinite(v)]
+        return float(np.sqrt(np.mean(v * v))) if v.size else math.nan
+
+    n_elig = int(total("si_eligible_steps"))
+    si_count = int(total("si_count"))
+    sw = [k.switches_per_day_max for k in ks if math.isfinite(k.switches_per_day_max)]
+    energy = float(total("energy_kwh"))
+    return dataclasses.replace(
+        base, cost_eur=float(total("cost_eur")), energy_kwh=energy,
+        energy_kwh_m2=energy / floor_area, tdis_kh=float(total("tdis_kh")),
+        tdis_occupied_kh=float(total("tdis_occupied_kh")),
+        tdis_occupied_lower_kh=float(total("tdis_occupied_lower_kh")),
+        tdis_occupied_upper_kh=float(total("tdis_occupied_upper_kh")),
+        max_violation_k=max(k.max_violation_k for k in ks), si_count=si_count,
+        si_eligible_steps=n_elig, si_share=(si_count / n_elig) if n_elig else 0.0,
+        rmse_1step_k=rms("rmse_1step_k"), rmse_nc_k=rms("rmse_nc_k"),
+        fallback_steps=int(total("fallback_steps")),
+        solver_failures=int(total("solver_failures")), stale_steps=int(total("stale_steps")),
+        si_failures=int(total("si_failures")),
+        sensor_fault_steps=int(total("sensor_fault_steps")), switches_per_day={},
+        switches_per_day_max=max(sw) if sw else math.nan,
+        simultaneous_steps=int(total("simultaneous_steps")),
+        extra={"zones": len(ks)})
 
 
 def _switching(trace: pd.DataFrame, *, n: int, dt: float) -> tuple[dict[str, float], int]:
