@@ -14,6 +14,9 @@ Example (``examples/demo.toml`` and ``examples/reproduce.toml`` are complete one
     spec = "bestest600/spec.toml"     # HVAC/points/forecasts/controller spec (with ifc/generate;
                                       # with generate it applies to the generated case's zone)
     zone = "BESTEST_case600"          # "BESTEST_case900" with generate = { case = "900" }
+    # zones = "all"                   # instead of zone: every heated zone (one that has an
+                                      # HVAC actuator in the graph) under one building
+                                      # controller, or a list of labels: zones = ["1", "2"]
 
     [stores]                          # "{out}" is the run's output folder
     graph = "oxigraph:{out}/graph"
@@ -115,7 +118,7 @@ _TOP = {"name", "seed", "sensor_noise", "workers", "building", "stores", "period
         "forecasts", "controllers", "description", "overrides", "faults"}
 #: [overrides]: controller settings that replace the graph's (hours), for experiments
 _OVERRIDES = {"prediction_horizon_h", "trigger_horizon_h", "identification_horizon_h"}
-_BUILDING = {"graph", "ifc", "generate", "spec", "zone"}
+_BUILDING = {"graph", "ifc", "generate", "spec", "zone", "zones"}
 _GENERATE = {"case", "site"}
 _STORES = {"graph", "timeseries"}
 _PERIOD = {"start", "end", "dt", "override_dt", "warmup_h"}
@@ -124,13 +127,28 @@ _FORECASTS = {"weather", "price", "occupancy"}
 
 @dataclass(frozen=True, kw_only=True)
 class BuildingSource:
-    """Where the graph comes from: a Turtle graph, an IFC file + spec, or a generated IFC."""
+    """Where the graph comes from: a Turtle graph, an IFC file + spec, or a generated IFC;
+    and what it controls: one ``zone`` (the single-zone loop) or ``zones`` ("all": every
+    heated zone, or a tuple of labels / names / IRIs: the building loop)."""
 
-    zone: str
+    zone: str = ""
     graph: Path | None = None
     ifc: Path | None = None
     generate: dict[str, str] | None = None  # {"case": "600", "site": "denver"}
     spec: Path | None = None
+    zones: str | tuple[str, ...] | None = None
+
+    @property
+    def multizone(self) -> bool:
+        """Whether the experiment runs the building loop (``zones`` given)."""
+        return self.zones is not None
+
+    @property
+    def zone_selection(self) -> tuple[str, ...] | None:
+        """The zones asked for (None: every heated zone); single-zone: ``(zone,)``."""
+        if self.zones is None:
+            return (self.zone,)
+        return None if self.zones == "all" else tuple(self.zones)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -329,7 +347,25 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     if "building" not in data:
         raise ctx.err("building", "missing table")
     b = ctx.table(data["building"], "building", _BUILDING)
-    zone = ctx.string(b, "zone", "building")
+    if ("zone" in b) == ("zones" in b):
+        raise ctx.err("building.zone", "give exactly one of 'zone' (one zone, its own "
+                                       "controller) and 'zones' (\"all\" or a list of zone "
+                                       "labels: one controller for the building)")
+    zone = ctx.string(b, "zone", "building", "")
+    zones: str | tuple[str, ...] | None = None
+    if "zones" in b:
+        zv = b["zones"]
+        if zv == "all":
+            zones = "all"
+        elif (isinstance(zv, list) and zv
+              and all(isinstance(x, str) and x.strip() for x in zv)):
+            dup = sorted({x for x in zv if zv.count(x) > 1})
+            if dup:
+                raise ctx.err("building.zones", f"zone {dup[0]!r} is listed twice")
+            zones = tuple(zv)
+        else:
+            raise ctx.err("building.zones", f"expected \"all\" or a non-empty list of zone "
+                                            f"labels, got {zv!r}")
     given = [k for k in ("graph", "ifc", "generate") if k in b]
     if len(given) != 1:
         raise ctx.err("building", f"give exactly one of 'graph', 'ifc', 'generate', got "
@@ -348,7 +384,8 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     elif graph is None:
         raise ctx.err("building.spec", "missing key: an IFC (given or generated) needs the "
                                        "HVAC/points/forecasts/controller spec")
-    building = BuildingSource(zone=zone, graph=graph, ifc=ifc, generate=generate, spec=spec)
+    building = BuildingSource(zone=zone, zones=zones, graph=graph, ifc=ifc, generate=generate,
+                              spec=spec)
 
     s = ctx.table(data.get("stores", {}), "stores", _STORES)
     stores = StoresConfig(graph=ctx.string(s, "graph", "stores", "oxigraph:{out}/graph"),

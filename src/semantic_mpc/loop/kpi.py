@@ -46,6 +46,7 @@ from semantic_mpc.errors import ValidationError
 __all__ = [
     "KPIs",
     "building_kpis",
+    "defaults_table",
     "ORACLE",
     "ORACLE_BASELINE",
     "SWITCH_THRESHOLD",
@@ -55,6 +56,7 @@ __all__ = [
     "kpis_to_json",
     "oracle_shares",
     "oracle_table",
+    "zone_table",
 ]
 
 #: Columns a trace must have (per step k, index = step start, tz-aware UTC):
@@ -359,6 +361,61 @@ def kpi_table(kpis: dict[str, KPIs], *, currency: str = "EUR") -> str:
             else:
                 cells.append(fmt.format(v))
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+#: the baseline of a building's per-zone comparison (issue 15: the multi-zone set-back RBC)
+ZONE_BASELINE = "rbc-setback"
+_ZONE_COLS = (("cost_eur", "cost EUR", "{:.2f}"), ("energy_kwh", "energy kWh", "{:.1f}"),
+              ("tdis_kh", "tdis K·h", "{:.2f}"), ("tdis_occupied_kh", "tdis occ. K·h", "{:.2f}"),
+              ("max_violation_k", "max viol. K", "{:.2f}"), ("si_count", "SI runs", "{:d}"),
+              ("rmse_1step_k", "RMSE 1-step K", "{:.3f}"))
+
+
+def zone_table(zones: dict[str, dict[str, KPIs]], totals: dict[str, KPIs], *,
+               baseline: str = ZONE_BASELINE, currency: str = "EUR") -> str:
+    """A Markdown table of a building run: per zone (in the building's order) and for the
+    building's total, one row per controller, with its cost saving against ``baseline`` in
+    the same zone (``-`` without the baseline or where it costs nothing)."""
+    labels: list[str] = []
+    for zk in zones.values():
+        labels += [lab for lab in zk if lab not in labels]
+    head = ("| zone | controller | " + " | ".join(h.replace("EUR", currency)
+                                                  for _, h, _ in _ZONE_COLS)
+            + f" | saving vs {baseline} |")
+    rows = [head, "|---|---|" + "---:|" * (len(_ZONE_COLS) + 1)]
+
+    def row(zone: str, name: str, k: KPIs, base: KPIs | None) -> str:
+        d = asdict(k)
+        cells = ["-" if d[key] is None or (isinstance(d[key], float)
+                                             and not math.isfinite(d[key]))
+                 else fmt.format(d[key]) for key, _, fmt in _ZONE_COLS]
+        saving = ("-" if base is None or not base.cost_eur or name == baseline
+                  else f"{1.0 - k.cost_eur / base.cost_eur:.1%}")
+        return f"| {zone} | {name} | " + " | ".join(cells) + f" | {saving} |"
+
+    for lab in labels:
+        base = zones.get(baseline, {}).get(lab)
+        rows += [row(lab, name, zk[lab], base) for name, zk in zones.items() if lab in zk]
+    base_t = totals.get(baseline)
+    rows += [row("**building**", name, totals[name], base_t) for name in zones
+             if name in totals]
+    return "\n".join(rows)
+
+
+def defaults_table(defaults: list[dict[str, Any]]) -> str:
+    """A Markdown table of the values a plant generator assumed (one row each; the columns
+    are the entries' keys, e.g. what / where / value / why)."""
+    if not defaults:
+        return ""
+    keys: list[str] = []
+    for d in defaults:
+        keys += [k for k in d if k not in keys]
+    rows = [f"assumed by the plant generator ({len(defaults)} values):", "",
+            "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for d in defaults:
+        rows.append("| " + " | ".join(str(d.get(k, "")).replace("|", "/") for k in keys)
+                    + " |")
     return "\n".join(rows)
 
 

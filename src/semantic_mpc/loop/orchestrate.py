@@ -4,6 +4,13 @@ from the integration layer, every controller in its own process
 most expensive runs first), the comparison, ``kpis.json`` / ``kpis.md`` and the report.
 
 The time-series store is per controller (same IDs, separate databases: :func:`store_url_for`).
+
+``[building] zones = "all"`` (or a list of labels) runs the building loop instead
+(:func:`~semantic_mpc.loop.building_loop.run_building_loop`): one
+:class:`~semantic_mpc.control.building.BuildingSetup` per (capacity, solar) mode from
+:func:`semantic_mpc.integration.multizone.building_setup`, every controller over all zones;
+``kpis.json`` / ``kpis.md`` / the report hold the building totals, a row per zone against the
+multi-zone ``rbc-setback`` and the values the plant generator assumed.
 """
 
 from __future__ import annotations
@@ -75,10 +82,11 @@ def store_url_for(url: str, controller: str) -> str:
     return f"{head}/{db}_{safe}"
 
 
-def prepare_setups(exp: Experiment, out: Path
-                   ) -> dict[tuple[str, str | None], ControllerSetup]:
+def prepare_setups(exp: Experiment, out: Path) -> dict[tuple[str, str | None], Any]:
     """Build (or load) the graph in its store and derive one setup per (capacity, solar) mode
-    (solar None = the graph's)."""
+    (solar None = the graph's): a :class:`ControllerSetup`, or a
+    :class:`~semantic_mpc.control.building.BuildingSetup` when the experiment names
+    ``[building] zones``."""
     from semantic_mpc.graph.store import open_graph_store
     from semantic_mpc.integration.building import load_building_graph
 
@@ -90,6 +98,8 @@ def prepare_setups(exp: Experiment, out: Path
     with open_graph_store(url) as store:
         load_building_graph(store, graph=b.graph, ifc=b.ifc, generate=b.generate, spec=b.spec,
                             workdir=out)
+        if exp.building.multizone:
+            return _building_setups(exp, store)
         return _setups(exp, store)
 
 
@@ -129,9 +139,41 @@ def _setups(exp: Experiment, store: Any) -> dict[tuple[str, str | None], Control
     return setups
 
 
-def _setup_for(c: ControllerConfig, setups: dict[tuple[str, str | None], ControllerSetup]
-               ) -> ControllerSetup:
+def _building_setups(exp: Experiment, store: Any) -> dict[tuple[str, str | None], Any]:
+    """One BuildingSetup per (capacity, solar) mode; a zone the graph does not have is a
+    ConfigError naming it, the experiment file and the zones there are."""
+    from semantic_mpc.graph.store import list_zones
+    from semantic_mpc.integration.multizone import building_setup
+
+    where = f"{exp.path or 'experiment'}: building.zones"
+    wanted = exp.building.zone_selection
+    if wanted is not None:
+        known = list_zones(store)
+        names = {str(z.get(k)) for z in known for k in ("iri", "label", "ifc_name")
+                 if z.get(k) is not None}
+        names |= {str(z["iri"]).rsplit("/", 1)[-1].rsplit("#", 1)[-1] for z in known}
+        for w in wanted:
+            if w not in names:
+                raise ConfigError(f"{where}: zone {w!r} is not a zone of the graph; its zones "
+                                  f"are {', '.join(repr(str(z.get('label'))) for z in known)}")
+    setups: dict[tuple[str, str | None], Any] = {}
+    for c in exp.controllers:
+        key = setup_key(c)
+        if key in setups:
+            continue
+        try:
+            b = building_setup(store, zones=wanted, capacity_mode=key[0], solar_input=key[1])
+        except SemanticMPCError as exc:
+            raise ConfigError(f"{where}: {exc}") from exc
+        setups[key] = dataclasses.replace(
+            b, zones=tuple(apply_experiment(z, exp) for z in b.zones))
+    return setups
+
+
+def _setup_for(c: ControllerConfig, setups: dict[tuple[str, str | None], Any]) -> Any:
     s = setups[setup_key(c)]
+    if not isinstance(s, ControllerSetup):  # a BuildingSetup: the loop applies the options
+        return s
     return c.options.apply(s) if c.family == "mpc" else s
 
 
@@ -148,6 +190,10 @@ def _worker(job: dict[str, Any]) -> RunResult:
             root.handlers[:] = [logging.handlers.QueueHandler(q)]
             root.setLevel(level)
     try:
+        if job.pop("loop", "zone") == "building":
+            from semantic_mpc.loop.building_loop import run_building_loop
+
+            return run_building_loop(**job)
         return run_closed_loop(**job)
     except SemanticMPCError as exc:
         return RunResult(status="failed", success=False, message=f"{job['controller'].name}: "
@@ -258,6 +304,7 @@ def run_experiment(
     ts_url = (timeseries or exp.stores.resolve(out).timeseries)
     if data_dir is None and exp.path is not None:
         data_dir = exp.path.parent
+    multizone = exp.building.multizone
     tuning = _tune(exp, chosen, setups, out=out, data_dir=data_dir, cache_dir=tuning_cache)
     runs: dict[str, RunResult] = {}
     jobs = []
@@ -272,13 +319,18 @@ def run_experiment(
                 c.options, config=dataclasses.replace(
                     c.options.config, band_margin_lower=t.margin_lower,
                     band_margin_upper=t.margin_upper)))
-        jobs.append({
-            "setup": _setup_for(c, setups), "controller": c, "plant": exp.plant,
+        job = {
+            "controller": c, "plant": exp.plant,
             "timeseries": store_url_for(ts_url, c.name), "start": exp.period.start,
             "end": exp.period.end, "out": out / "runs" / c.name, "seed": exp.seed,
             "sensor_noise": exp.sensor_noise, "data_dir": data_dir, "faults": exp.faults,
-            "warmup": exp.period.warmup, "building": exp.building,
-        })
+            "warmup": exp.period.warmup,
+        }
+        if multizone:
+            job.update(loop="building", building=_setup_for(c, setups), source=exp.building)
+        else:
+            job.update(setup=_setup_for(c, setups), building=exp.building)
+        jobs.append(job)
     # the most expensive runs first, so that the cheap ones fill the other workers
     rank = {"every_step": 0, "event": 1, "periodic": 2, "event-relative": 3, "never": 4}
     jobs.sort(key=lambda j: rank.get(getattr(j["controller"].options, "si_mode", ""), 5))
@@ -302,10 +354,20 @@ def run_experiment(
             kpis[c.name] = k
     o_names = oracle_names(chosen)
     summary = _summary(kpis, wall=_time.perf_counter() - t0, oracle=o_names)
-    from semantic_mpc.loop.kpi import kpi_table, oracle_table
+    from semantic_mpc.loop.kpi import defaults_table, kpi_table, oracle_table, zone_table
 
-    currency = tariff_currency(next(iter(setups.values())))
+    first = next(iter(setups.values()))
+    currency = tariff_currency(first if isinstance(first, ControllerSetup) else first.zones[0])
     table = kpi_table(kpis, currency=currency)
+    zone_kpis = {c.name: runs[c.name].zones for c in chosen if runs[c.name].zones}
+    defaults = next((r.defaults for r in runs.values() if r.defaults), [])
+    if multizone:
+        summary["zones"] = {name: {lab: {key: k.to_dict()[key] for key in _JSON_KEYS}
+                                   for lab, k in zk.items()} for name, zk in zone_kpis.items()}
+        summary["defaults"] = len(defaults)
+        table += "\n\n" + zone_table(zone_kpis, kpis, currency=currency)
+        if defaults:
+            table += "\n\n" + defaults_table(defaults)
     if o_names is not None:
         o_table = oracle_table(kpis, oracle=o_names[0], baseline=o_names[1], currency=currency)
         if o_table:
@@ -324,8 +386,9 @@ def run_experiment(
     if report and kpis and complete:
         from semantic_mpc.loop.report import write_report
 
-        rep = write_report(out, runs=runs, summary=summary, title=exp.name,
-                           n_s=next(iter(setups.values())).n_s, currency=currency)
+        n_s = first.n_s if isinstance(first, ControllerSetup) else first.zones[0].n_s
+        rep = write_report(out, runs=runs, summary=summary, title=exp.name, n_s=n_s,
+                           currency=currency)
         report_path = rep.path
     wall = _time.perf_counter() - t0
     summary["wall_s"] = wall
@@ -333,6 +396,10 @@ def run_experiment(
                            "kpis": {n: k.to_dict() for n, k in kpis.items()}}
     if tuning:
         doc["tuning"] = {n: t.to_dict() for n, t in tuning.items()}
+    if multizone:
+        doc["zones"] = {name: {lab: k.to_dict() for lab, k in zk.items()}
+                        for name, zk in zone_kpis.items()}
+        doc["defaults"] = defaults
     kpi_json.write_text(json.dumps(doc, indent=2), encoding="utf-8")
     failed = [r.message for r in runs.values() if not r.success]
     return ExperimentResult(
@@ -344,7 +411,7 @@ def run_experiment(
 
 
 def _tune(exp: Experiment, chosen: list[ControllerConfig],
-          setups: dict[tuple[str, str | None], ControllerSetup], *, out: Path,
+          setups: dict[tuple[str, str | None], Any], *, out: Path,
           data_dir: Path | None, cache_dir: Path | None) -> dict[str, TuningResult]:
     """The margin search of every tuned controller (``rbc-tuned``), one after the other."""
     from semantic_mpc.loop.tuning import tune_rbc
@@ -353,8 +420,11 @@ def _tune(exp: Experiment, chosen: list[ControllerConfig],
     for c in chosen:
         if c.family != "rbc" or not getattr(c.options, "tune", False):
             continue
+        s = _setup_for(c, setups)
+        multi = not isinstance(s, ControllerSetup)
         found[c.name] = tune_rbc(
-            controller=c, setup=_setup_for(c, setups), plant=exp.plant, start=exp.period.start,
+            controller=c, setup=None if multi else s, building_setup=s if multi else None,
+            plant=exp.plant, start=exp.period.start,
             end=exp.period.end, out=out, seed=exp.seed, sensor_noise=exp.sensor_noise,
             warmup=exp.period.warmup, faults=exp.faults, building=exp.building,
             data_dir=data_dir, cache_dir=cache_dir)

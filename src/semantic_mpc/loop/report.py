@@ -124,6 +124,84 @@ def _fig_period(traces: dict[str, pd.DataFrame], path: Path) -> None:
     plt.close(fig)
 
 
+def _fig_zones(zone_traces: dict[str, dict[str, pd.DataFrame]],
+               totals: dict[str, pd.DataFrame], path: Path) -> None:
+    """A building run: each zone's temperature in its band (one panel per zone, a line per
+    controller) and the building's total heating and cooling power."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(zone_traces)
+    fig, axes = plt.subplots(len(labels) + 1, 1, figsize=(12, 2.2 * (len(labels) + 1) + 1),
+                             sharex=True, squeeze=False)
+    for ax, lab in zip(axes[:-1, 0], labels, strict=True):
+        first = next(iter(zone_traces[lab].values()))
+        ax.fill_between(first.index, first["t_lower"], first["t_upper"], step="post",
+                        color="tab:green", alpha=0.12, label="comfort band")
+        for name, tr in zone_traces[lab].items():
+            ax.plot(tr.index, tr["t_zone"], lw=0.8, label=name)
+        ax.set_ylabel(f"{lab} [°C]")
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+    ax = axes[-1, 0]
+    for name, tr in totals.items():
+        ax.plot(tr.index, (tr["q_heat"] - tr["q_cool"]) / 1000.0, lw=0.7, label=name)
+    ax.set_ylabel("building HVAC [kW]")
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
+    ax.set_xlabel("time (UTC)")
+    fig.autofmt_xdate()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _zones_html(runs: dict[str, Any], *, baseline: str = "rbc-setback",
+                currency: str = "EUR") -> str:
+    """A building run's per-zone table (a row per zone and controller, the building's total
+    last, the cost saving against the multi-zone ``baseline``) and the plant's assumptions."""
+    zk = {n: r.zones for n, r in runs.items() if getattr(r, "zones", None)}
+    if not zk:
+        return ""
+    cols = ("cost_eur", "energy_kwh", "tdis_kh", "tdis_occupied_kh", "max_violation_k",
+            "si_count", "rmse_1step_k")
+    head = ("<tr><th>zone</th><th>controller</th>"
+            + "".join(f"<th>{html.escape(kpi_label(c, currency=currency))}</th>" for c in cols)
+            + f"<th>cost saving vs {html.escape(baseline)}</th></tr>")
+    labels: list[str] = []
+    for z in zk.values():
+        labels += [lab for lab in z if lab not in labels]
+    rows = []
+
+    def row(zone: str, name: str, k: Any, base: Any) -> str:
+        d = k.to_dict()
+        sav = (_NO_VALUE if base is None or not base.cost_eur or name == baseline
+               else f"{(1.0 - k.cost_eur / base.cost_eur) * 100:.1f} %")
+        return (f"<tr><td>{html.escape(zone)}</td><td>{html.escape(name)}</td>"
+                + "".join(f"<td>{html.escape(_fmt(d.get(c)))}</td>" for c in cols)
+                + f"<td>{sav}</td></tr>")
+
+    for lab in labels:
+        base = zk.get(baseline, {}).get(lab)
+        rows += [row(lab, n, z[lab], base) for n, z in zk.items() if lab in z]
+    base_r = runs.get(baseline)
+    rows += [row("building", n, runs[n].kpis, None if base_r is None else base_r.kpis)
+             for n in zk if runs[n].kpis is not None]
+    parts = ["<h2>Zones</h2>", f"<table>{head}{''.join(rows)}</table>"]
+    defaults = next((r.defaults for r in runs.values() if getattr(r, "defaults", None)), [])
+    if defaults:
+        keys: list[str] = []
+        for d in defaults:
+            keys += [k for k in d if k not in keys]
+        parts += [f"<h2>Values the plant generator assumed ({len(defaults)})</h2>",
+                  "<table><tr>" + "".join(f"<th>{html.escape(k)}</th>" for k in keys) + "</tr>"
+                  + "".join("<tr>" + "".join(f"<td style='text-align:left'>"
+                                              f"{html.escape(str(d.get(k, '')))}</td>"
+                                              for k in keys) + "</tr>" for d in defaults)
+                  + "</table>"]
+    return "\n".join(parts)
+
+
 #: KPI key -> readable name (units from :data:`semantic_mpc.glossary.GLOSSARY`)
 KPI_LABELS: dict[str, str] = {
     "cost_eur": "energy cost", "energy_kwh": "purchased energy",
@@ -378,6 +456,24 @@ def write_report(out: str | Path, *, runs: dict[str, Any], summary: dict[str, An
         if opts.get("threshold") is not None:
             thresholds[name] = float(opts["threshold"])
     figures: dict[str, Path] = {}
+    building = {n: r for n, r in runs.items() if getattr(r, "zones", None)}
+    if building:  # a building run: per-zone figures, no single-zone ones
+        from semantic_mpc.loop.building_loop import zone_dirname
+
+        zone_traces: dict[str, dict[str, pd.DataFrame]] = {}
+        for name, r in building.items():
+            for i, lab in enumerate(r.zones):
+                try:
+                    tr = load_trace(Path(r.run_dir) / "zones" / zone_dirname(i, lab))
+                except LoopError:
+                    continue
+                zone_traces.setdefault(lab, {})[name] = tr
+        if zone_traces:
+            label = period_label(next(iter(traces.values())).index) if traces else "zones"
+            figures["period"] = out / f"{label}-zones.png"
+            _fig_zones(zone_traces, {n: traces[n] for n in building if n in traces},
+                       figures["period"])
+        traces = {}
     mpcs = {n: t for n, t in traces.items() if np.isfinite(t["r_w"].to_numpy(float)).any()}
     if mpcs:
         figures["trigger"] = out / "trigger.png"
@@ -390,14 +486,17 @@ def write_report(out: str | Path, *, runs: dict[str, Any], summary: dict[str, An
         figures["period"] = out / f"{label}.png"
         _fig_period(chosen, figures["period"])
     interactive = _interactive(out, traces) if traces else ""
+    zones_html = _zones_html(runs, currency=currency) if building else ""
     lead = headline(kpis, currency=currency)
     body = [f"<h1>{html.escape(title)}</h1>",
             f"<p class='lead'>{html.escape(lead)}</p>" if lead else "",
             "<h2>Comparison</h2>", _summary_items(summary),
-            "<h2>KPIs</h2>", _html_table(kpis, currency=currency), _tuning_html(kpis)]
+            "<h2>KPIs</h2>" if not building else "<h2>KPIs of the building (sum over its zones)"
+                                                 "</h2>",
+            _html_table(kpis, currency=currency), zones_html, _tuning_html(kpis)]
     for key, caption in (("trigger", "Event trigger: RMSE with threshold ρ, SI runs and θ̂"),
-                         ("period", "Price, zone temperature with bounds, heating and cooling "
-                                    "power")):
+                         ("period", "Zone temperatures with bounds, building HVAC power" if building
+                          else "Price, zone temperature with bounds, heating and cooling power")):
         if key in figures:
             body.append(f"<h2>{html.escape(caption)}</h2><img src='{figures[key].name}' "
                         f"style='max-width:100%'>")

@@ -235,7 +235,11 @@ IN_PROCESS_KINDS = ("rc",)
 
 
 def _trial(job: dict[str, Any]) -> Any:
-    """Process-pool entry: one trial's closed loop."""
+    """Process-pool entry: one trial's closed loop (the building loop for a building)."""
+    if "source" in job:
+        from semantic_mpc.loop.building_loop import run_building_loop
+
+        return run_building_loop(**job)
     from semantic_mpc.loop.closed_loop import run_closed_loop
 
     return run_closed_loop(**job)
@@ -244,7 +248,7 @@ def _trial(job: dict[str, Any]) -> Any:
 def tune_rbc(*, controller: Any, setup: Any, plant: Any, start: Any, end: Any, out: Path,
              seed: int = 0, sensor_noise: float = 0.0, warmup: float = 0.0,
              faults: tuple[Any, ...] = (), building: Any = None, data_dir: Path | None = None,
-             cache_dir: Path | None = None) -> TuningResult:
+             cache_dir: Path | None = None, building_setup: Any = None) -> TuningResult:
     """Run (or load from the cache) the margin search of one ``rbc-tuned`` controller.
 
     Args:
@@ -256,6 +260,11 @@ def tune_rbc(*, controller: Any, setup: Any, plant: Any, start: Any, end: Any, o
             :func:`~semantic_mpc.loop.closed_loop.run_closed_loop`, the experiment's.
         out: the experiment's output folder (trials under ``tuning/<controller>/``).
         cache_dir: a folder of cached search results shared between output folders.
+        building_setup: a :class:`~semantic_mpc.control.building.BuildingSetup` instead of
+            ``setup``: one margin pair for every zone's RBC, each trial a building loop
+            (:func:`~semantic_mpc.loop.building_loop.run_building_loop`) and the target the
+            building's total occupied discomfort (the sum over its zones, each side's half
+            of it as for one zone).
 
     Returns:
         the :class:`TuningResult` (``success`` False, with the reason, when a trial failed).
@@ -267,9 +276,11 @@ def tune_rbc(*, controller: Any, setup: Any, plant: Any, start: Any, end: Any, o
     name = controller.name
     cfg = dataclasses.replace(opts.config, band_margin=None, band_margin_lower=None,
                               band_margin_upper=None)
-    max_m = max_band_margin(cfg, setup.comfort)
+    zones = (setup,) if building_setup is None else tuple(building_setup.zones)
+    max_m = min(max_band_margin(cfg, z.comfort) for z in zones)
     key = tuning_key({
-        "setup": setup.to_dict(), "start": str(start), "end": str(end), "warmup": warmup,
+        "setup": setup.to_dict() if building_setup is None else [z.to_dict() for z in zones],
+        "start": str(start), "end": str(end), "warmup": warmup,
         "plant": {"kind": plant.kind, "options": plant.options}, "seed": seed,
         "sensor_noise": sensor_noise, "faults": [repr(f) for f in faults],
         "mode": opts.mode, "config": dataclasses.asdict(cfg), "target": opts.tune_target,
@@ -300,10 +311,14 @@ def tune_rbc(*, controller: Any, setup: Any, plant: Any, start: Any, end: Any, o
         trial = ControllerConfig(name=f"{name}@{m_lower:.2f}/{m_upper:.2f}K",
                                  kind=controller.kind, family=controller.family,
                                  options=trial_opts)
-        job = {"setup": setup, "controller": trial, "plant": plant,
+        job = {"controller": trial, "plant": plant,
                "timeseries": f"duckdb:{trial_dir / 'ts.duckdb'}", "start": start, "end": end,
                "out": trial_dir, "seed": seed, "sensor_noise": sensor_noise,
-               "data_dir": data_dir, "faults": faults, "warmup": warmup, "building": building}
+               "data_dir": data_dir, "faults": faults, "warmup": warmup}
+        if building_setup is None:
+            job.update(setup=setup, building=building)
+        else:
+            job.update(building=building_setup, source=building)
         run = _trial(job) if pool is None else pool.submit(_trial, job).result()
         if not run.success or run.kpis is None:
             raise LoopError(f"{name}: the trial at band margins {m_lower:.2f} / {m_upper:.2f} K "
