@@ -169,17 +169,24 @@ def test_spec_element_pattern_must_match(fzk: Graph) -> None:
 
 
 @pytest.mark.parametrize(("name", "kind", "zone"), [
-    ("fzk-haus.toml", "energyplus-graph", "Wohnen"),
-    ("fzk-haus-sb55.toml", "energyplus-graph", "0"),
+    ("fzk-haus.toml", "energyplus-graph", None),  # every heated room, winter and summer
+    ("fzk-haus-sb55.toml", "energyplus-graph", None),
     ("bestest600-chicago.toml", "energyplus", "BESTEST_case600"),
 ])
-def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: str) -> None:
+def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: str | None
+                                     ) -> None:
     from semantic_mpc.loop.experiment import load_experiment
 
     root = Path(__file__).resolve().parents[2] / "examples"
     exp = load_experiment(root / name, shared=shared)
     assert exp.plant.kind == kind
-    assert exp.building.zone == zone
+    if zone is None:  # the building loop over every heated zone, one week in each season
+        assert exp.building.multizone and exp.building.zones == "all"
+        assert list(exp.periods) == ["winter", "summer"]
+        assert all(p.steps == 7 * 288 for p in exp.periods.values())
+        assert exp.periods["winter"].start.month == 1 and exp.periods["summer"].start.month == 7
+    else:
+        assert exp.building.zone == zone
     if kind == "energyplus-graph":
         assert exp.plant.options["ifc"].is_file()
         assert exp.plant.options["other_zones"] == "ideal"

@@ -163,7 +163,7 @@ def _execute(exp: Any, args: argparse.Namespace, *, config: Path | None = None,
         for k, v in res.summary.items():
             if k == "oracle_share" and isinstance(v, dict):
                 v = ", ".join(f"{n} {'-' if x is None else f'{x:.1%}'}" for n, x in v.items())
-            if k != "controllers":
+            if k not in ("controllers", "zones", "periods"):
                 print(f"{k}: {'-' if v is None else (f'{v:.4f}' if isinstance(v, float) else v)}")
         if res.report_path is not None:
             print(f"report: {res.report_path}")

@@ -22,7 +22,7 @@ Example (``examples/demo.toml`` and ``examples/reproduce.toml`` are complete one
     graph = "oxigraph:{out}/graph"
     timeseries = "duckdb:{out}/ts"    # a folder: one DuckDB file per controller
 
-    [period]
+    [period]                          # or several: [periods.winter], [periods.summer], ...
     start = "2018-07-01T00:00:00Z"    # UTC
     end = "2018-08-01T00:00:00Z"
     dt = 300                          # s (must equal the graph's dt unless override_dt = true)
@@ -114,7 +114,8 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     "remote": ("remote", {}),
 }
 
-_TOP = {"name", "seed", "sensor_noise", "workers", "building", "stores", "period", "plant",
+_TOP = {"name", "seed", "sensor_noise", "workers", "building", "stores", "period", "periods",
+        "plant",
         "forecasts", "controllers", "description", "overrides", "faults"}
 #: [overrides]: controller settings that replace the graph's (hours), for experiments
 _OVERRIDES = {"prediction_horizon_h", "trigger_horizon_h", "identification_horizon_h"}
@@ -232,6 +233,9 @@ class Experiment:
     workers: int = 2
     path: Path | None = None
     description: str = ""
+    #: ``[periods.NAME]``: several periods, each run as the experiment with that period into
+    #: ``out/NAME`` (``period`` is the first); empty with a single ``[period]``
+    periods: dict[str, PeriodConfig] = field(default_factory=dict)
 
     def controller(self, name: str) -> ControllerConfig:
         for c in self.controllers:
@@ -305,6 +309,24 @@ def _timestamp(ctx: _Ctx, value: Any, key: str) -> pd.Timestamp:
         raise ctx.err(key, f"{value!r} has no time zone; write it in UTC, e.g. "
                            "'2018-07-01T00:00:00Z'")
     return ts.tz_convert("UTC")
+
+
+def _period(ctx: _Ctx, data: Any, key: str) -> PeriodConfig:
+    p = ctx.table(data, key, _PERIOD)
+    for k in ("start", "end"):
+        if k not in p:
+            raise ctx.err(f"{key}.{k}", "missing key")
+    start = _timestamp(ctx, p["start"], f"{key}.start")
+    end = _timestamp(ctx, p["end"], f"{key}.end")
+    if end <= start:
+        raise ctx.err(f"{key}.end", f"{end.isoformat()} is not after {key}.start "
+                                    f"{start.isoformat()}")
+    dt = ctx.number(p, "dt", key, 300.0, strict=True)
+    if abs((end - start).total_seconds() / dt - round((end - start).total_seconds() / dt)) > 1e-9:
+        raise ctx.err(f"{key}.dt", f"the period is not a whole number of steps of {dt} s")
+    warmup = ctx.number(p, "warmup_h", key, 0.0) * 3600.0
+    return PeriodConfig(start=start, end=end, dt=dt, override_dt=bool(p.get("override_dt", False)),
+                        warmup=warmup)
 
 
 def _controller(ctx: _Ctx, name: str, data: Any) -> ControllerConfig:
@@ -396,23 +418,22 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     parse_timeseries_url(stores.timeseries.replace("{out}", "/out"),
                          argument=f"{source}: stores.timeseries")
 
-    if "period" not in data:
-        raise ctx.err("period", "missing table")
-    p = ctx.table(data["period"], "period", _PERIOD)
-    for k in ("start", "end"):
-        if k not in p:
-            raise ctx.err(f"period.{k}", "missing key")
-    start = _timestamp(ctx, p["start"], "period.start")
-    end = _timestamp(ctx, p["end"], "period.end")
-    if end <= start:
-        raise ctx.err("period.end", f"{end.isoformat()} is not after period.start "
-                                    f"{start.isoformat()}")
-    dt = ctx.number(p, "dt", "period", 300.0, strict=True)
-    if abs((end - start).total_seconds() / dt - round((end - start).total_seconds() / dt)) > 1e-9:
-        raise ctx.err("period.dt", f"the period is not a whole number of steps of {dt} s")
-    warmup = ctx.number(p, "warmup_h", "period", 0.0) * 3600.0
-    period = PeriodConfig(start=start, end=end, dt=dt, override_dt=bool(p.get("override_dt", False)),
-                          warmup=warmup)
+    if ("period" in data) == ("periods" in data):
+        raise ctx.err("period", "give exactly one of [period] (one period) and [periods.NAME] "
+                                "(several, e.g. [periods.winter] and [periods.summer])")
+    periods: dict[str, PeriodConfig] = {}
+    if "period" in data:
+        period = _period(ctx, data["period"], "period")
+    else:
+        ps = data["periods"]
+        if not isinstance(ps, dict) or not ps:
+            raise ctx.err("periods", "expected tables [periods.NAME] with start and end")
+        for pname, ptable in ps.items():
+            if not pname.replace("-", "").replace("_", "").isalnum():
+                raise ctx.err(f"periods.{pname}", "expected a name of letters, digits, - and _ "
+                                                  "(it names the period's output folder)")
+            periods[pname] = _period(ctx, ptable, f"periods.{pname}")
+        period = next(iter(periods.values()))
 
     from semantic_mpc.plant.registry import parse_plant_options
 
@@ -451,7 +472,8 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     from semantic_mpc.loop.faults import parse_faults
 
     faults = parse_faults(data.get("faults"), source=source)
-    return Experiment(name=name, building=building, stores=stores, period=period, plant=plant,
+    return Experiment(name=name, building=building, stores=stores, period=period,
+                      periods=periods, plant=plant,
                       controllers=controllers, forecasts=forecasts, overrides=overrides,
                       faults=faults,
                       seed=seed,

@@ -295,6 +295,10 @@ def run_experiment(
     t0 = _time.perf_counter()
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    if len(exp.periods) > 1:
+        return _run_periods(exp, out, workers=workers, progress=progress,
+                            timeseries=timeseries, controllers=controllers, report=report,
+                            data_dir=data_dir, tuning_cache=tuning_cache)
     chosen = [c for c in exp.controllers if controllers is None or c.name in controllers]
     if controllers:
         missing = sorted(set(controllers) - {c.name for c in exp.controllers})
@@ -408,6 +412,56 @@ def run_experiment(
         message="; ".join(failed) if failed else f"{len(runs)} controllers run",
         runs=runs, summary=summary, out=out, wall_s=wall, report_path=report_path,
         kpi_json=kpi_json, kpi_markdown=table, currency=currency)
+
+
+def _run_periods(exp: Experiment, out: Path, **kw: Any) -> ExperimentResult:
+    """``[periods.NAME]``: the experiment once per period, into ``out/NAME``; the summary,
+    ``kpis.json`` and ``kpis.md`` hold every period's under its name, ``report.html`` links
+    the periods' reports."""
+    import html
+
+    t0 = _time.perf_counter()
+    results: dict[str, ExperimentResult] = {}
+    for pname, period in exp.periods.items():
+        sub = dataclasses.replace(exp, period=period, periods={},
+                                  name=f"{exp.name} ({pname})")
+        results[pname] = run_experiment(sub, out / pname, **kw)
+    wall = _time.perf_counter() - t0
+    summary: dict[str, Any] = {"periods": {n: r.summary for n, r in results.items()},
+                               "wall_s": wall}
+    doc = {"periods": {n: json.loads(r.kpi_json.read_text(encoding="utf-8"))
+                       for n, r in results.items()
+                       if r.kpi_json is not None and r.kpi_json.is_file()}, "wall_s": wall}
+    kpi_json = out / "kpis.json"
+    kpi_json.write_text(json.dumps(doc, indent=2), encoding="utf-8")
+    complete = all(r.kpi_markdown for r in results.values())
+    table = ""
+    if complete:
+        table = "\n\n".join(
+            f"## {n}: {exp.periods[n].start.isoformat()} to {exp.periods[n].end.isoformat()}"
+            f"\n\n{r.kpi_markdown}" for n, r in results.items())
+        (out / "kpis.md").write_text(table + "\n", encoding="utf-8")
+    report_path = None
+    if all(r.report_path is not None for r in results.values()):
+        report_path = out / "report.html"
+        links = "".join(f"<li><a href='{html.escape(n)}/report.html'>{html.escape(n)}</a>: "
+                        f"{html.escape(exp.periods[n].start.isoformat())} to "
+                        f"{html.escape(exp.periods[n].end.isoformat())}</li>"
+                        for n in results)
+        report_path.write_text(f"<!doctype html><html><head><meta charset='utf-8'><title>"
+                               f"{html.escape(exp.name)}</title></head><body><h1>"
+                               f"{html.escape(exp.name)}</h1><ul>{links}</ul></body></html>",
+                               encoding="utf-8")
+    ok = all(r.success for r in results.values())
+    failed = [f"{n}: {r.message}" for n, r in results.items() if not r.success]
+    return ExperimentResult(
+        status="done" if ok else ("failed" if any(r.status == "failed"
+                                                  for r in results.values()) else "partial"),
+        success=ok, message="; ".join(failed) if failed else
+        f"{len(results)} periods: " + ", ".join(f"{n}: {r.message}" for n, r in results.items()),
+        runs={f"{n}/{c}": run for n, r in results.items() for c, run in r.runs.items()},
+        summary=summary, out=out, wall_s=wall, report_path=report_path, kpi_json=kpi_json,
+        kpi_markdown=table, currency=next(iter(results.values())).currency)
 
 
 def _tune(exp: Experiment, chosen: list[ControllerConfig],
