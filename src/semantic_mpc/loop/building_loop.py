@@ -262,8 +262,8 @@ def run_building_loop(
     dirs = [out / "zones" / zone_dirname(i, lab) for i, lab in enumerate(labels)]
     zmeta = [{**meta, "zone": z.zone, "label": lab} for z, lab in zip(zones, labels,
                                                                         strict=True)]
-    for d in dirs:
-        d.mkdir(parents=True, exist_ok=True)
+    for zd in dirs:
+        zd.mkdir(parents=True, exist_ok=True)
 
     # -- resume ------------------------------------------------------------------------------
     traces = [empty_trace(n) for _ in zones]
@@ -273,11 +273,11 @@ def run_building_loop(
     state = load_checkpoint(out, meta=meta, trace=btrace)
     if state is not None:
         k0 = int(state["k"])
-        for i, (d, tr) in enumerate(zip(dirs, traces, strict=True)):
-            zs = load_checkpoint(d, meta=zmeta[i], trace=tr)
+        for i, (zd, tr) in enumerate(zip(dirs, traces, strict=True)):
+            zs = load_checkpoint(zd, meta=zmeta[i], trace=tr)
             if zs is None or int(zs["k"]) < k0:
                 store.close()
-                raise LoopError(f"{d}: zone {labels[i]!r} has no checkpoint at step {k0} (the "
+                raise LoopError(f"{zd}: zone {labels[i]!r} has no checkpoint at step {k0} (the "
                                 "building's); cannot resume")
         for io in ios:
             k_store = io.last_step()
@@ -447,8 +447,8 @@ def run_building_loop(
             log.warning("%s: closing the time-series store: %s", name, exc)
     wall = wall0 + _time.perf_counter() - t_wall
     zk, total = kpis_of(k, wall)
-    for d, lab, kp in zip(dirs, labels, zk.values(), strict=True):
-        (d / "kpis.json").write_text(json.dumps({"controller": name, "zone": lab,
+    for zd, lab, kp in zip(dirs, labels, zk.values(), strict=True):
+        (zd / "kpis.json").write_text(json.dumps({"controller": name, "zone": lab,
                                                  **kp.to_dict()}, indent=2), encoding="utf-8")
     doc = {"controller": name, "kind": controller.kind, "options": controller.options_dict(),
            "building": building.building, **total.to_dict(),

@@ -188,7 +188,8 @@ def _zones_html(runs: dict[str, Any], *, baseline: str = "rbc-setback",
     rows += [row("building", n, runs[n].kpis, None if base_r is None else base_r.kpis)
              for n in zk if runs[n].kpis is not None]
     parts = ["<h2>Zones</h2>", f"<table>{head}{''.join(rows)}</table>"]
-    defaults = next((r.defaults for r in runs.values() if getattr(r, "defaults", None)), [])
+    defaults: list[dict[str, Any]] = next(
+        (r.defaults for r in runs.values() if getattr(r, "defaults", None)), [])
     if defaults:
         keys: list[str] = []
         for d in defaults:
