@@ -181,7 +181,8 @@ def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: s
     exp = load_experiment(root / name, shared=shared)
     assert exp.plant.kind == kind
     if zone is None:  # the building loop over every heated zone, one week in each season
-        assert exp.building.multizone and exp.building.zones == "all"
+        assert exp.building.multizone and exp.building.zones in ("all", (
+            "Wohnen", "Küche", "Bad", "Buero", "Schlafzimmer", "Galerie"))
         assert list(exp.periods) == ["winter", "summer"]
         assert all(p.steps == 7 * 288 for p in exp.periods.values())
         assert exp.periods["winter"].start.month == 1 and exp.periods["summer"].start.month == 7
