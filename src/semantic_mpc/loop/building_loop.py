@@ -102,9 +102,8 @@ def _build_plant(plant: PlantConfig | Callable[..., Any], building: Any, *,
 
         obj = make_zones_plant(plant.kind, plant.options,
                                zones=[z.zone for z in building.zones], start=start, end=end,
-                               dt=dt, context=PlantContext(setup=None, building=source,
-                                                           data_dir=data_dir,
-                                                           extra={"building": building}))
+                               dt=dt, context=PlantContext(setup=building, building=source,
+                                                           data_dir=data_dir))
         return obj, plant_kind(plant.kind).actuated_gains(plant.options)
     return plant(start=start, end=end, dt=dt), True
 
