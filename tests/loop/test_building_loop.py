@@ -3,6 +3,7 @@ totals, and FZK-Haus (SB55) on its generated multi-zone EnergyPlus plant for two
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tomllib
@@ -178,3 +179,42 @@ def test_sb55_building_two_days(shared: Path, tmp_path: Path) -> None:
     assert (tmp_path / "out" / "report.html").read_text(encoding="utf-8").count("<td>0</td>")
     if "mpc" in controllers:
         assert math.isfinite(res.summary["cost_vs_rbc_setback"])
+
+
+@pytest.mark.energyplus
+@pytest.mark.slow
+def test_building_loop_resumes_bit_identical(shared: Path, tmp_path: Path) -> None:
+    """A building run stopped after 100 steps and resumed (the plant replayed from the store's
+    commands of every zone) gives the trace of an uninterrupted run."""
+    pytest.importorskip("pyenergyplus")
+    from semantic_mpc.loop.building_loop import run_building_loop
+    from semantic_mpc.loop.orchestrate import prepare_setups
+    from semantic_mpc.loop.report import load_trace
+
+    period = {"start": "2018-01-07T23:00:00Z", "end": "2018-01-08T23:00:00Z", "dt": 300,
+              "warmup_h": 2}
+    exp = _sb55(shared, periods={"winter": period}, controllers={"rbc-setback": {}})
+    exp = dataclasses.replace(exp, period=exp.periods["winter"], periods={})
+    building = next(iter(prepare_setups(exp, tmp_path / "graph").values()))
+    c = exp.controllers[0]
+
+    def run(out: Path, **kw: Any) -> Any:
+        return run_building_loop(building=building, controller=c, plant=exp.plant,
+                                 timeseries=f"duckdb:{out / 'ts.duckdb'}",
+                                 start=exp.period.start, end=exp.period.end, out=out,
+                                 warmup=exp.period.warmup, source=exp.building,
+                                 data_dir=EXAMPLES, **kw)
+
+    full = run(tmp_path / "a")
+    part = run(tmp_path / "b", max_steps=100)
+    assert part.status == "partial" and part.steps == 100
+    again = run(tmp_path / "b")
+    assert again.success and again.resumed_from == 100 and again.steps == 288
+    for i, lab in enumerate(building.labels):
+        sub = f"zones/{i}-{lab}"
+        a, b = load_trace(tmp_path / "a" / sub), load_trace(tmp_path / "b" / sub)
+        np.testing.assert_array_equal(a["t_zone"].to_numpy(), b["t_zone"].to_numpy())
+        np.testing.assert_array_equal(a["p_el"].to_numpy(), b["p_el"].to_numpy())
+    assert again.kpis.cost_eur == full.kpis.cost_eur
+    with pytest.raises(ConfigError, match=r"injected sensor faults are not supported"):
+        run(tmp_path / "c", faults=(object(),))
