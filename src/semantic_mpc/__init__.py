@@ -76,6 +76,7 @@ __all__ = [
     # closed loop
     "compute_kpis",
     "load_experiment",
+    "run_building_loop",
     "run_closed_loop",
     "run_experiment",
     # the shipped examples
@@ -126,6 +127,7 @@ _LAZY: dict[str, str] = {
     "register_plant": "semantic_mpc.plant.registry",
     "compute_kpis": "semantic_mpc.loop.kpi",
     "load_experiment": "semantic_mpc.loop.experiment",
+    "run_building_loop": "semantic_mpc.loop.building_loop",
     "run_closed_loop": "semantic_mpc.loop.closed_loop",
     "run_experiment": "semantic_mpc.loop.orchestrate",
 }
@@ -150,6 +152,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from semantic_mpc.graph.validate import validate_graph
     from semantic_mpc.integration.multizone import building_setup
     from semantic_mpc.integration.setup import controller_setup
+    from semantic_mpc.loop.building_loop import run_building_loop
     from semantic_mpc.loop.closed_loop import run_closed_loop
     from semantic_mpc.loop.experiment import load_experiment
     from semantic_mpc.loop.kpi import compute_kpis

@@ -2,6 +2,8 @@
 
 - :func:`~semantic_mpc.loop.orchestrate.run_experiment`: an experiment end to end;
 - :func:`~semantic_mpc.loop.closed_loop.run_closed_loop`: one controller against one plant;
+- :func:`~semantic_mpc.loop.building_loop.run_building_loop`: one building controller against
+  one multi-zone plant;
 - :mod:`~semantic_mpc.loop.storeio` (store I/O), :mod:`~semantic_mpc.loop.checkpoint`,
   :mod:`~semantic_mpc.loop.disturbances`, :mod:`~semantic_mpc.loop.kpi`,
   :mod:`~semantic_mpc.loop.report`;
@@ -14,6 +16,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from semantic_mpc.loop.building_loop import run_building_loop
     from semantic_mpc.loop.closed_loop import RunResult, run_closed_loop
     from semantic_mpc.loop.experiment import Experiment, load_experiment, parse_experiment
     from semantic_mpc.loop.kpi import KPIs, compute_kpis, kpi_table
@@ -23,6 +26,7 @@ if TYPE_CHECKING:
 #: of the loop (the services' store I/O) does not import the experiment machinery
 _LAZY = {
     "RunResult": "closed_loop", "run_closed_loop": "closed_loop",
+    "run_building_loop": "building_loop",
     "Experiment": "experiment", "load_experiment": "experiment",
     "parse_experiment": "experiment",
     "KPIs": "kpi", "compute_kpis": "kpi", "kpi_table": "kpi",
@@ -50,6 +54,7 @@ __all__ = [
     "kpi_table",
     "load_experiment",
     "parse_experiment",
+    "run_building_loop",
     "run_closed_loop",
     "run_experiment",
 ]
