@@ -157,11 +157,7 @@ def test_sb55_building_two_days(shared: Path, tmp_path: Path) -> None:
     pytest.importorskip("pyenergyplus")
     from semantic_mpc.loop.orchestrate import run_experiment
 
-    try:
-        from semantic_mpc.control import multizone  # noqa: F401 - the lead's LP
-        controllers: dict[str, Any] = {"rbc-setback": {}, "mpc": {}}
-    except ImportError:
-        controllers = {"rbc-setback": {}}
+    controllers: dict[str, Any] = {"rbc-setback": {}, "mpc": {"model": "1r1c"}}
     period = {"start": "2018-01-07T23:00:00Z", "end": "2018-01-09T23:00:00Z", "dt": 300,
               "warmup_h": 6}
     exp = _sb55(shared, periods={"winter": period}, controllers=controllers)
@@ -177,8 +173,10 @@ def test_sb55_building_two_days(shared: Path, tmp_path: Path) -> None:
     assert "| **building** | rbc-setback |" in md and "saving vs rbc-setback" in md
     assert "assumed by the plant generator" in md
     assert (tmp_path / "out" / "report.html").read_text(encoding="utf-8").count("<td>0</td>")
-    if "mpc" in controllers:
-        assert math.isfinite(res.summary["cost_vs_rbc_setback"])
+    assert math.isfinite(res.summary["cost_vs_rbc_setback"])
+    mpc = res.runs["mpc"]
+    assert mpc.kpis.mpc_solve_p50_ms > 0  # one LP per step for the building
+    assert all(math.isfinite(k.rmse_1step_k) for k in mpc.zones.values())
 
 
 @pytest.mark.energyplus
