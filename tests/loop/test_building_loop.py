@@ -216,3 +216,29 @@ def test_building_loop_resumes_bit_identical(shared: Path, tmp_path: Path) -> No
     assert again.kpis.cost_eur == full.kpis.cost_eur
     with pytest.raises(ConfigError, match=r"injected sensor faults are not supported"):
         run(tmp_path / "c", faults=(object(),))
+
+
+@pytest.mark.energyplus
+@pytest.mark.slow
+def test_rbc_tuned_searches_one_margin_pair_for_the_building(shared: Path,
+                                                             tmp_path: Path) -> None:
+    """rbc-tuned on a building: each trial a building loop, the target the building's total
+    occupied discomfort, the chosen pair applied to every zone's RBC."""
+    pytest.importorskip("pyenergyplus")
+    from semantic_mpc.loop.orchestrate import run_experiment
+
+    period = {"start": "2018-01-07T23:00:00Z", "end": "2018-01-08T23:00:00Z", "dt": 300,
+              "warmup_h": 2}
+    exp = _sb55(shared, periods={"winter": period},
+                controllers={"rbc-tuned": {"tune_max_trials": 2}})
+    res = run_experiment(exp, tmp_path / "out", workers=1)
+    assert res.success, res.message
+    run = res.runs["rbc-tuned"]
+    t = run.kpis.extra["tuning"]
+    assert len(t["trials"]) == 2
+    chosen = [x for x in t["trials"] if (x["margin_lower"], x["margin_upper"])
+              == (t["margin_lower"], t["margin_upper"])]
+    assert chosen and chosen[0]["tdis_occupied_kh"] == pytest.approx(run.kpis.tdis_occupied_kh)
+    assert chosen[0]["cost"] == pytest.approx(sum(k.cost_eur for k in run.zones.values()))
+    meta = json.loads((run.run_dir / "checkpoint.json").read_text(encoding="utf-8"))["meta"]
+    assert meta["options"]["config"]["band_margin_lower"] == t["margin_lower"]
