@@ -418,7 +418,9 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     parse_timeseries_url(stores.timeseries.replace("{out}", "/out"),
                          argument=f"{source}: stores.timeseries")
 
-    if ("period" in data) == ("periods" in data):
+    if "period" not in data and "periods" not in data:
+        raise ctx.err("period", "missing table")
+    if "period" in data and "periods" in data:
         raise ctx.err("period", "give exactly one of [period] (one period) and [periods.NAME] "
                                 "(several, e.g. [periods.winter] and [periods.summer])")
     periods: dict[str, PeriodConfig] = {}
