@@ -252,11 +252,13 @@ def building_kpis(zones: dict[str, KPIs], *, trace: pd.DataFrame, dt: float,
     """The building's totals of a multi-zone run from its zones' KPIs.
 
     Sums over the zones: cost, energy, thermal discomfort (all, occupied, below, above), SI
-    runs and eligible steps, fallback / failure / simultaneous steps; the worst zone's
+    runs and eligible steps, fallback / stale / SI-failure / simultaneous steps (zone-steps);
+    the worst zone's
     ``max_violation_k`` and ``switches_per_day_max``. From the building's own ``trace``
     (summed purchased power ``p_el`` [W], ``price``, the controller's ``solve_ms`` /
     ``ctrl_ms`` per step): the 15-minute peak of the summed power (not the sum of the
-    zones' peaks), solve-time percentiles and the time ratio. ``energy_kwh_m2`` and
+    zones' peaks), solve-time percentiles, the time ratio and ``solver_failures`` (steps whose
+    building controller failed in some zone: one LP fails for all zones at once). ``energy_kwh_m2`` and
     ``peak_kw_m2`` divide by the zones' total ``floor_area`` [m2]; the prediction RMSEs are
     the root mean square of the zones' (every zone has one error per step).
     """
@@ -287,7 +289,7 @@ def building_kpis(zones: dict[str, KPIs], *, trace: pd.DataFrame, dt: float,
         si_eligible_steps=n_elig, si_share=(si_count / n_elig) if n_elig else 0.0,
         rmse_1step_k=rms("rmse_1step_k"), rmse_nc_k=rms("rmse_nc_k"),
         fallback_steps=int(total("fallback_steps")),
-        solver_failures=int(total("solver_failures")), stale_steps=int(total("stale_steps")),
+        solver_failures=base.solver_failures, stale_steps=int(total("stale_steps")),
         si_failures=int(total("si_failures")),
         sensor_fault_steps=int(total("sensor_fault_steps")), switches_per_day={},
         switches_per_day_max=max(sw) if sw else math.nan,
