@@ -253,12 +253,11 @@ def building_kpis(zones: dict[str, KPIs], *, trace: pd.DataFrame, dt: float,
 
     Sums over the zones: cost, energy, thermal discomfort (all, occupied, below, above), SI
     runs and eligible steps, fallback / stale / SI-failure / simultaneous steps (zone-steps);
-    the worst zone's
-    ``max_violation_k`` and ``switches_per_day_max``. From the building's own ``trace``
-    (summed purchased power ``p_el`` [W], ``price``, the controller's ``solve_ms`` /
-    ``ctrl_ms`` per step): the 15-minute peak of the summed power (not the sum of the
-    zones' peaks), solve-time percentiles, the time ratio and ``solver_failures`` (steps whose
-    building controller failed in some zone: one LP fails for all zones at once). ``energy_kwh_m2`` and
+    the worst zone's ``max_violation_k`` and ``switches_per_day_max``. From the building's own
+    ``trace`` (summed purchased power ``p_el`` [W], ``price``, the controller's ``solve_ms`` /
+    ``ctrl_ms`` per step): the 15-minute peak of the summed power (not the sum of the zones'
+    peaks), solve-time percentiles, the time ratio and ``solver_failures`` (steps at which the
+    controller failed in some zone: one LP fails for all zones at once). ``energy_kwh_m2`` and
     ``peak_kw_m2`` divide by the zones' total ``floor_area`` [m2]; the prediction RMSEs are
     the root mean square of the zones' (every zone has one error per step).
     """
