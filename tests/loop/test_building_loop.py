@@ -172,7 +172,9 @@ def test_sb55_building_two_days(shared: Path, tmp_path: Path) -> None:
     md = res.kpi_markdown
     assert "| **building** | rbc-setback |" in md and "saving vs rbc-setback" in md
     assert "assumed by the plant generator" in md
-    assert (tmp_path / "out" / "report.html").read_text(encoding="utf-8").count("<td>0</td>")
+    page = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+    assert page.count("<td>0</td>") and "Couplings between the controlled zones" in page
+    assert "Values the plant generator assumed" in page
     assert math.isfinite(res.summary["cost_vs_rbc_setback"])
     mpc = res.runs["mpc"]
     assert mpc.kpis.mpc_solve_p50_ms > 0  # one LP per step for the building
@@ -242,3 +244,11 @@ def test_rbc_tuned_searches_one_margin_pair_for_the_building(shared: Path,
     assert chosen[0]["cost"] == pytest.approx(sum(k.cost_eur for k in run.zones.values()))
     meta = json.loads((run.run_dir / "checkpoint.json").read_text(encoding="utf-8"))["meta"]
     assert meta["options"]["config"]["band_margin_lower"] == t["margin_lower"]
+
+
+def test_faults_are_refused_in_a_building_experiment() -> None:
+    doc = _doc(zones="all")
+    doc["faults"] = [{"kind": "nan", "start": "2018-01-08T10:00:00Z", "duration_h": 1.0}]
+    with pytest.raises(ConfigError, match=r"x\.toml: faults: injected sensor faults are a "
+                                          r"single-zone feature"):
+        parse_experiment(doc, source="x.toml")

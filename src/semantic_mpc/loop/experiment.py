@@ -474,6 +474,9 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     from semantic_mpc.loop.faults import parse_faults
 
     faults = parse_faults(data.get("faults"), source=source)
+    if faults and building.multizone:
+        raise ctx.err("faults", "injected sensor faults are a single-zone feature; leave them "
+                                "out of a building experiment ([building] zones)")
     return Experiment(name=name, building=building, stores=stores, period=period,
                       periods=periods, plant=plant,
                       controllers=controllers, forecasts=forecasts, overrides=overrides,

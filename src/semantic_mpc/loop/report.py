@@ -188,6 +188,17 @@ def _zones_html(runs: dict[str, Any], *, baseline: str = "rbc-setback",
     rows += [row("building", n, runs[n].kpis, None if base_r is None else base_r.kpis)
              for n in zk if runs[n].kpis is not None]
     parts = ["<h2>Zones</h2>", f"<table>{head}{''.join(rows)}</table>"]
+    first = next(iter(zk))
+    kp = Path(runs[first].run_dir or ".") / "kpis.json"
+    couplings = (json.loads(kp.read_text(encoding="utf-8")).get("couplings") or []
+                 if kp.is_file() else [])
+    if couplings:  # what the building LP couples, with the graph's provenance
+        parts += ["<h3>Couplings between the controlled zones (from the graph)</h3>",
+                  "<table><tr><th>zone</th><th>zone</th><th>H [W/K]</th><th>elements</th></tr>"
+                  + "".join(f"<tr><td>{html.escape(str(c['a']))}</td><td>"
+                            f"{html.escape(str(c['b']))}</td><td>{_fmt(c['h'])}</td>"
+                            f"<td style='text-align:left'>{html.escape(str(c['source']))}</td>"
+                            "</tr>" for c in couplings) + "</table>"]
     defaults: list[dict[str, Any]] = next(
         (r.defaults for r in runs.values() if getattr(r, "defaults", None)), [])
     if defaults:
