@@ -157,7 +157,7 @@ def test_sb55_building_two_days(shared: Path, tmp_path: Path) -> None:
     pytest.importorskip("pyenergyplus")
     from semantic_mpc.loop.orchestrate import run_experiment
 
-    controllers: dict[str, Any] = {"rbc-setback": {}, "mpc": {"model": "1r1c"}}
+    controllers: dict[str, Any] = {"rbc-setback": {}, "mpc": {}}
     period = {"start": "2018-01-07T23:00:00Z", "end": "2018-01-09T23:00:00Z", "dt": 300,
               "warmup_h": 6}
     exp = _sb55(shared, periods={"winter": period}, controllers=controllers)
