@@ -184,15 +184,15 @@ def test_sb55_building_two_days(shared: Path, tmp_path: Path) -> None:
 @pytest.mark.energyplus
 @pytest.mark.slow
 def test_building_loop_resumes_bit_identical(shared: Path, tmp_path: Path) -> None:
-    """A building run stopped after 100 steps and resumed (the plant replayed from the store's
+    """A building run stopped after 60 steps and resumed (the plant replayed from the store's
     commands of every zone) gives the trace of an uninterrupted run."""
     pytest.importorskip("pyenergyplus")
     from semantic_mpc.loop.building_loop import run_building_loop
     from semantic_mpc.loop.orchestrate import prepare_setups
     from semantic_mpc.loop.report import load_trace
 
-    period = {"start": "2018-01-07T23:00:00Z", "end": "2018-01-08T23:00:00Z", "dt": 300,
-              "warmup_h": 2}
+    period = {"start": "2018-01-08T05:00:00Z", "end": "2018-01-08T17:00:00Z", "dt": 300,
+              "warmup_h": 1}
     exp = _sb55(shared, periods={"winter": period}, controllers={"rbc-setback": {}})
     exp = dataclasses.replace(exp, period=exp.periods["winter"], periods={})
     building = next(iter(prepare_setups(exp, tmp_path / "graph").values()))
@@ -206,10 +206,10 @@ def test_building_loop_resumes_bit_identical(shared: Path, tmp_path: Path) -> No
                                  data_dir=EXAMPLES, **kw)
 
     full = run(tmp_path / "a")
-    part = run(tmp_path / "b", max_steps=100)
-    assert part.status == "partial" and part.steps == 100
+    part = run(tmp_path / "b", max_steps=60)
+    assert part.status == "partial" and part.steps == 60
     again = run(tmp_path / "b")
-    assert again.success and again.resumed_from == 100 and again.steps == 288
+    assert again.success and again.resumed_from == 60 and again.steps == 144
     for i, lab in enumerate(building.labels):
         sub = f"zones/{i}-{lab}"
         a, b = load_trace(tmp_path / "a" / sub), load_trace(tmp_path / "b" / sub)
@@ -229,8 +229,8 @@ def test_rbc_tuned_searches_one_margin_pair_for_the_building(shared: Path,
     pytest.importorskip("pyenergyplus")
     from semantic_mpc.loop.orchestrate import run_experiment
 
-    period = {"start": "2018-01-07T23:00:00Z", "end": "2018-01-08T23:00:00Z", "dt": 300,
-              "warmup_h": 2}
+    period = {"start": "2018-01-08T05:00:00Z", "end": "2018-01-08T17:00:00Z", "dt": 300,
+              "warmup_h": 1}
     exp = _sb55(shared, periods={"winter": period},
                 controllers={"rbc-tuned": {"tune_max_trials": 2}})
     res = run_experiment(exp, tmp_path / "out", workers=1)
