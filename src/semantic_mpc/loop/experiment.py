@@ -14,12 +14,15 @@ Example (``examples/demo.toml`` and ``examples/reproduce.toml`` are complete one
     spec = "bestest600/spec.toml"     # HVAC/points/forecasts/controller spec (with ifc/generate;
                                       # with generate it applies to the generated case's zone)
     zone = "BESTEST_case600"          # "BESTEST_case900" with generate = { case = "900" }
+    # zones = "all"                   # instead of zone: every heated zone (one that has an
+                                      # HVAC actuator in the graph) under one building
+                                      # controller, or a list of labels: zones = ["1", "2"]
 
     [stores]                          # "{out}" is the run's output folder
     graph = "oxigraph:{out}/graph"
     timeseries = "duckdb:{out}/ts"    # a folder: one DuckDB file per controller
 
-    [period]
+    [period]                          # or several: [periods.winter], [periods.summer], ...
     start = "2018-07-01T00:00:00Z"    # UTC
     end = "2018-08-01T00:00:00Z"
     dt = 300                          # s (must equal the graph's dt unless override_dt = true)
@@ -113,11 +116,12 @@ PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     "remote": ("remote", {}),
 }
 
-_TOP = {"name", "seed", "sensor_noise", "workers", "building", "stores", "period", "plant",
+_TOP = {"name", "seed", "sensor_noise", "workers", "building", "stores", "period", "periods",
+        "plant",
         "forecasts", "controllers", "description", "overrides", "faults"}
 #: [overrides]: controller settings that replace the graph's (hours), for experiments
 _OVERRIDES = {"prediction_horizon_h", "trigger_horizon_h", "identification_horizon_h"}
-_BUILDING = {"graph", "ifc", "generate", "spec", "zone"}
+_BUILDING = {"graph", "ifc", "generate", "spec", "zone", "zones"}
 _GENERATE = {"case", "site"}
 _STORES = {"graph", "timeseries"}
 _PERIOD = {"start", "end", "dt", "override_dt", "warmup_h"}
@@ -126,13 +130,28 @@ _FORECASTS = {"weather", "price", "occupancy"}
 
 @dataclass(frozen=True, kw_only=True)
 class BuildingSource:
-    """Where the graph comes from: a Turtle graph, an IFC file + spec, or a generated IFC."""
+    """Where the graph comes from: a Turtle graph, an IFC file + spec, or a generated IFC;
+    and what it controls: one ``zone`` (the single-zone loop) or ``zones`` ("all": every
+    heated zone, or a tuple of labels / names / IRIs: the building loop)."""
 
-    zone: str
+    zone: str = ""
     graph: Path | None = None
     ifc: Path | None = None
     generate: dict[str, str] | None = None  # {"case": "600", "site": "denver"}
     spec: Path | None = None
+    zones: str | tuple[str, ...] | None = None
+
+    @property
+    def multizone(self) -> bool:
+        """Whether the experiment runs the building loop (``zones`` given)."""
+        return self.zones is not None
+
+    @property
+    def zone_selection(self) -> tuple[str, ...] | None:
+        """The zones asked for (None: every heated zone); single-zone: ``(zone,)``."""
+        if self.zones is None:
+            return (self.zone,)
+        return None if self.zones == "all" else tuple(self.zones)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -216,6 +235,9 @@ class Experiment:
     workers: int = 2
     path: Path | None = None
     description: str = ""
+    #: ``[periods.NAME]``: several periods, each run as the experiment with that period into
+    #: ``out/NAME`` (``period`` is the first); empty with a single ``[period]``
+    periods: dict[str, PeriodConfig] = field(default_factory=dict)
 
     def controller(self, name: str) -> ControllerConfig:
         for c in self.controllers:
@@ -291,6 +313,24 @@ def _timestamp(ctx: _Ctx, value: Any, key: str) -> pd.Timestamp:
     return ts.tz_convert("UTC")
 
 
+def _period(ctx: _Ctx, data: Any, key: str) -> PeriodConfig:
+    p = ctx.table(data, key, _PERIOD)
+    for k in ("start", "end"):
+        if k not in p:
+            raise ctx.err(f"{key}.{k}", "missing key")
+    start = _timestamp(ctx, p["start"], f"{key}.start")
+    end = _timestamp(ctx, p["end"], f"{key}.end")
+    if end <= start:
+        raise ctx.err(f"{key}.end", f"{end.isoformat()} is not after {key}.start "
+                                    f"{start.isoformat()}")
+    dt = ctx.number(p, "dt", key, 300.0, strict=True)
+    if abs((end - start).total_seconds() / dt - round((end - start).total_seconds() / dt)) > 1e-9:
+        raise ctx.err(f"{key}.dt", f"the period is not a whole number of steps of {dt} s")
+    warmup = ctx.number(p, "warmup_h", key, 0.0) * 3600.0
+    return PeriodConfig(start=start, end=end, dt=dt, override_dt=bool(p.get("override_dt", False)),
+                        warmup=warmup)
+
+
 def _controller(ctx: _Ctx, name: str, data: Any) -> ControllerConfig:
     from semantic_mpc.control.options import parse_options
 
@@ -331,7 +371,25 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     if "building" not in data:
         raise ctx.err("building", "missing table")
     b = ctx.table(data["building"], "building", _BUILDING)
-    zone = ctx.string(b, "zone", "building")
+    if ("zone" in b) == ("zones" in b):
+        raise ctx.err("building.zone", "give exactly one of 'zone' (one zone, its own "
+                                       "controller) and 'zones' (\"all\" or a list of zone "
+                                       "labels: one controller for the building)")
+    zone = ctx.string(b, "zone", "building", "")
+    zones: str | tuple[str, ...] | None = None
+    if "zones" in b:
+        zv = b["zones"]
+        if zv == "all":
+            zones = "all"
+        elif (isinstance(zv, list) and zv
+              and all(isinstance(x, str) and x.strip() for x in zv)):
+            dup = sorted({x for x in zv if zv.count(x) > 1})
+            if dup:
+                raise ctx.err("building.zones", f"zone {dup[0]!r} is listed twice")
+            zones = tuple(zv)
+        else:
+            raise ctx.err("building.zones", f"expected \"all\" or a non-empty list of zone "
+                                            f"labels, got {zv!r}")
     given = [k for k in ("graph", "ifc", "generate") if k in b]
     if len(given) != 1:
         raise ctx.err("building", f"give exactly one of 'graph', 'ifc', 'generate', got "
@@ -350,7 +408,8 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     elif graph is None:
         raise ctx.err("building.spec", "missing key: an IFC (given or generated) needs the "
                                        "HVAC/points/forecasts/controller spec")
-    building = BuildingSource(zone=zone, graph=graph, ifc=ifc, generate=generate, spec=spec)
+    building = BuildingSource(zone=zone, zones=zones, graph=graph, ifc=ifc, generate=generate,
+                              spec=spec)
 
     s = ctx.table(data.get("stores", {}), "stores", _STORES)
     stores = StoresConfig(graph=ctx.string(s, "graph", "stores", "oxigraph:{out}/graph"),
@@ -361,23 +420,24 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     parse_timeseries_url(stores.timeseries.replace("{out}", "/out"),
                          argument=f"{source}: stores.timeseries")
 
-    if "period" not in data:
+    if "period" not in data and "periods" not in data:
         raise ctx.err("period", "missing table")
-    p = ctx.table(data["period"], "period", _PERIOD)
-    for k in ("start", "end"):
-        if k not in p:
-            raise ctx.err(f"period.{k}", "missing key")
-    start = _timestamp(ctx, p["start"], "period.start")
-    end = _timestamp(ctx, p["end"], "period.end")
-    if end <= start:
-        raise ctx.err("period.end", f"{end.isoformat()} is not after period.start "
-                                    f"{start.isoformat()}")
-    dt = ctx.number(p, "dt", "period", 300.0, strict=True)
-    if abs((end - start).total_seconds() / dt - round((end - start).total_seconds() / dt)) > 1e-9:
-        raise ctx.err("period.dt", f"the period is not a whole number of steps of {dt} s")
-    warmup = ctx.number(p, "warmup_h", "period", 0.0) * 3600.0
-    period = PeriodConfig(start=start, end=end, dt=dt, override_dt=bool(p.get("override_dt", False)),
-                          warmup=warmup)
+    if "period" in data and "periods" in data:
+        raise ctx.err("period", "give exactly one of [period] (one period) and [periods.NAME] "
+                                "(several, e.g. [periods.winter] and [periods.summer])")
+    periods: dict[str, PeriodConfig] = {}
+    if "period" in data:
+        period = _period(ctx, data["period"], "period")
+    else:
+        ps = data["periods"]
+        if not isinstance(ps, dict) or not ps:
+            raise ctx.err("periods", "expected tables [periods.NAME] with start and end")
+        for pname, ptable in ps.items():
+            if not pname.replace("-", "").replace("_", "").isalnum():
+                raise ctx.err(f"periods.{pname}", "expected a name of letters, digits, - and _ "
+                                                  "(it names the period's output folder)")
+            periods[pname] = _period(ctx, ptable, f"periods.{pname}")
+        period = next(iter(periods.values()))
 
     from semantic_mpc.plant.registry import parse_plant_options
 
@@ -416,7 +476,11 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     from semantic_mpc.loop.faults import parse_faults
 
     faults = parse_faults(data.get("faults"), source=source)
-    return Experiment(name=name, building=building, stores=stores, period=period, plant=plant,
+    if faults and building.multizone:
+        raise ctx.err("faults", "injected sensor faults are a single-zone feature; leave them "
+                                "out of a building experiment ([building] zones)")
+    return Experiment(name=name, building=building, stores=stores, period=period,
+                      periods=periods, plant=plant,
                       controllers=controllers, forecasts=forecasts, overrides=overrides,
                       faults=faults,
                       seed=seed,

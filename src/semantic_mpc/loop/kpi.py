@@ -32,6 +32,7 @@ The per-step input is a *trace* DataFrame with the columns listed in :data:`TRAC
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -44,6 +45,8 @@ from semantic_mpc.errors import ValidationError
 
 __all__ = [
     "KPIs",
+    "building_kpis",
+    "defaults_table",
     "ORACLE",
     "ORACLE_BASELINE",
     "SWITCH_THRESHOLD",
@@ -53,6 +56,7 @@ __all__ = [
     "kpis_to_json",
     "oracle_shares",
     "oracle_table",
+    "zone_table",
 ]
 
 #: Columns a trace must have (per step k, index = step start, tz-aware UTC):
@@ -243,6 +247,55 @@ def compute_kpis(
     )
 
 
+def building_kpis(zones: dict[str, KPIs], *, trace: pd.DataFrame, dt: float,
+                  floor_area: float, wall_s: float = math.nan) -> KPIs:
+    """The building's totals of a multi-zone run from its zones' KPIs.
+
+    Sums over the zones: cost, energy, thermal discomfort (all, occupied, below, above), SI
+    runs and eligible steps, fallback / stale / SI-failure / simultaneous steps (zone-steps);
+    the worst zone's ``max_violation_k`` and ``switches_per_day_max``. From the building's own
+    ``trace`` (summed purchased power ``p_el`` [W], ``price``, the controller's ``solve_ms`` /
+    ``ctrl_ms`` per step): the 15-minute peak of the summed power (not the sum of the zones'
+    peaks), solve-time percentiles, the time ratio and ``solver_failures`` (steps at which the
+    controller failed in some zone: one LP fails for all zones at once). ``energy_kwh_m2`` and
+    ``peak_kw_m2`` divide by the zones' total ``floor_area`` [m2]; the prediction RMSEs are
+    the root mean square of the zones' (every zone has one error per step).
+    """
+    if not zones:
+        raise ValidationError("zones: expected the KPIs of at least one zone")
+    ks = list(zones.values())
+    base = compute_kpis(trace, dt=dt, floor_area=floor_area, wall_s=wall_s)
+
+    def total(key: str) -> Any:
+        return sum(getattr(k, key) for k in ks)
+
+    def rms(key: str) -> float:
+        v = np.array([getattr(k, key) for k in ks], dtype=float)
+        v = v[np.isfinite(v)]
+        return float(np.sqrt(np.mean(v * v))) if v.size else math.nan
+
+    n_elig = int(total("si_eligible_steps"))
+    si_count = int(total("si_count"))
+    sw = [k.switches_per_day_max for k in ks if math.isfinite(k.switches_per_day_max)]
+    energy = float(total("energy_kwh"))
+    return dataclasses.replace(
+        base, cost_eur=float(total("cost_eur")), energy_kwh=energy,
+        energy_kwh_m2=energy / floor_area, tdis_kh=float(total("tdis_kh")),
+        tdis_occupied_kh=float(total("tdis_occupied_kh")),
+        tdis_occupied_lower_kh=float(total("tdis_occupied_lower_kh")),
+        tdis_occupied_upper_kh=float(total("tdis_occupied_upper_kh")),
+        max_violation_k=max(k.max_violation_k for k in ks), si_count=si_count,
+        si_eligible_steps=n_elig, si_share=(si_count / n_elig) if n_elig else 0.0,
+        rmse_1step_k=rms("rmse_1step_k"), rmse_nc_k=rms("rmse_nc_k"),
+        fallback_steps=int(total("fallback_steps")),
+        solver_failures=base.solver_failures, stale_steps=int(total("stale_steps")),
+        si_failures=int(total("si_failures")),
+        sensor_fault_steps=int(total("sensor_fault_steps")), switches_per_day={},
+        switches_per_day_max=max(sw) if sw else math.nan,
+        simultaneous_steps=int(total("simultaneous_steps")),
+        extra={"zones": len(ks)})
+
+
 def _switching(trace: pd.DataFrame, *, n: int, dt: float) -> tuple[dict[str, float], int]:
     """(switches per day by actuator kind, steps with heating and cooling both on) from the
     trace's ``u_<kind>`` columns (kinds without a finite value are left out)."""
@@ -309,6 +362,61 @@ def kpi_table(kpis: dict[str, KPIs], *, currency: str = "EUR") -> str:
             else:
                 cells.append(fmt.format(v))
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+#: the baseline of a building's per-zone comparison (issue 15: the multi-zone set-back RBC)
+ZONE_BASELINE = "rbc-setback"
+_ZONE_COLS = (("cost_eur", "cost EUR", "{:.2f}"), ("energy_kwh", "energy kWh", "{:.1f}"),
+              ("tdis_kh", "tdis K·h", "{:.2f}"), ("tdis_occupied_kh", "tdis occ. K·h", "{:.2f}"),
+              ("max_violation_k", "max viol. K", "{:.2f}"), ("si_count", "SI runs", "{:d}"),
+              ("rmse_1step_k", "RMSE 1-step K", "{:.3f}"))
+
+
+def zone_table(zones: dict[str, dict[str, KPIs]], totals: dict[str, KPIs], *,
+               baseline: str = ZONE_BASELINE, currency: str = "EUR") -> str:
+    """A Markdown table of a building run: per zone (in the building's order) and for the
+    building's total, one row per controller, with its cost saving against ``baseline`` in
+    the same zone (``-`` without the baseline or where it costs nothing)."""
+    labels: list[str] = []
+    for zk in zones.values():
+        labels += [lab for lab in zk if lab not in labels]
+    head = ("| zone | controller | " + " | ".join(h.replace("EUR", currency)
+                                                  for _, h, _ in _ZONE_COLS)
+            + f" | saving vs {baseline} |")
+    rows = [head, "|---|---|" + "---:|" * (len(_ZONE_COLS) + 1)]
+
+    def row(zone: str, name: str, k: KPIs, base: KPIs | None) -> str:
+        d = asdict(k)
+        cells = ["-" if d[key] is None or (isinstance(d[key], float)
+                                             and not math.isfinite(d[key]))
+                 else fmt.format(d[key]) for key, _, fmt in _ZONE_COLS]
+        saving = ("-" if base is None or not base.cost_eur or name == baseline
+                  else f"{1.0 - k.cost_eur / base.cost_eur:.1%}")
+        return f"| {zone} | {name} | " + " | ".join(cells) + f" | {saving} |"
+
+    for lab in labels:
+        base = zones.get(baseline, {}).get(lab)
+        rows += [row(lab, name, zk[lab], base) for name, zk in zones.items() if lab in zk]
+    base_t = totals.get(baseline)
+    rows += [row("**building**", name, totals[name], base_t) for name in zones
+             if name in totals]
+    return "\n".join(rows)
+
+
+def defaults_table(defaults: list[dict[str, Any]]) -> str:
+    """A Markdown table of the values a plant generator assumed (one row each; the columns
+    are the entries' keys, e.g. what / where / value / why)."""
+    if not defaults:
+        return ""
+    keys: list[str] = []
+    for d in defaults:
+        keys += [k for k in d if k not in keys]
+    rows = [f"assumed by the plant generator ({len(defaults)} values):", "",
+            "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for d in defaults:
+        rows.append("| " + " | ".join(str(d.get(k, "")).replace("|", "/") for k in keys)
+                    + " |")
     return "\n".join(rows)
 
 

@@ -5,6 +5,13 @@ worker, one after the other in this process), the comparison, ``kpis.json`` / ``
 the report.
 
 The time-series store is per controller (same IDs, separate databases: :func:`store_url_for`).
+
+``[building] zones = "all"`` (or a list of labels) runs the building loop instead
+(:func:`~semantic_mpc.loop.building_loop.run_building_loop`): one
+:class:`~semantic_mpc.control.building.BuildingSetup` per (capacity, solar) mode from
+:func:`semantic_mpc.integration.multizone.building_setup`, every controller over all zones;
+``kpis.json`` / ``kpis.md`` / the report hold the building totals, a row per zone against the
+multi-zone ``rbc-setback`` and the values the plant generator assumed.
 """
 
 from __future__ import annotations
@@ -76,10 +83,11 @@ def store_url_for(url: str, controller: str) -> str:
     return f"{head}/{db}_{safe}"
 
 
-def prepare_setups(exp: Experiment, out: Path
-                   ) -> dict[tuple[str, str | None], ControllerSetup]:
+def prepare_setups(exp: Experiment, out: Path) -> dict[tuple[str, str | None], Any]:
     """Build (or load) the graph in its store and derive one setup per (capacity, solar) mode
-    (solar None = the graph's)."""
+    (solar None = the graph's): a :class:`ControllerSetup`, or a
+    :class:`~semantic_mpc.control.building.BuildingSetup` when the experiment names
+    ``[building] zones``."""
     from semantic_mpc.graph.store import open_graph_store
     from semantic_mpc.integration.building import load_building_graph
 
@@ -91,6 +99,8 @@ def prepare_setups(exp: Experiment, out: Path
     with open_graph_store(url) as store:
         load_building_graph(store, graph=b.graph, ifc=b.ifc, generate=b.generate, spec=b.spec,
                             workdir=out)
+        if exp.building.multizone:
+            return _building_setups(exp, store)
         return _setups(exp, store)
 
 
@@ -130,9 +140,41 @@ def _setups(exp: Experiment, store: Any) -> dict[tuple[str, str | None], Control
     return setups
 
 
-def _setup_for(c: ControllerConfig, setups: dict[tuple[str, str | None], ControllerSetup]
-               ) -> ControllerSetup:
+def _building_setups(exp: Experiment, store: Any) -> dict[tuple[str, str | None], Any]:
+    """One BuildingSetup per (capacity, solar) mode; a zone the graph does not have is a
+    ConfigError naming it, the experiment file and the zones there are."""
+    from semantic_mpc.graph.store import list_zones
+    from semantic_mpc.integration.multizone import building_setup
+
+    where = f"{exp.path or 'experiment'}: building.zones"
+    wanted = exp.building.zone_selection
+    if wanted is not None:
+        known = list_zones(store)
+        names = {str(z.get(k)) for z in known for k in ("iri", "label", "ifc_name")
+                 if z.get(k) is not None}
+        names |= {str(z["iri"]).rsplit("/", 1)[-1].rsplit("#", 1)[-1] for z in known}
+        for w in wanted:
+            if w not in names:
+                raise ConfigError(f"{where}: zone {w!r} is not a zone of the graph; its zones "
+                                  f"are {', '.join(repr(str(z.get('label'))) for z in known)}")
+    setups: dict[tuple[str, str | None], Any] = {}
+    for c in exp.controllers:
+        key = setup_key(c)
+        if key in setups:
+            continue
+        try:
+            b = building_setup(store, zones=wanted, capacity_mode=key[0], solar_input=key[1])
+        except SemanticMPCError as exc:
+            raise ConfigError(f"{where}: {exc}") from exc
+        setups[key] = dataclasses.replace(
+            b, zones=tuple(apply_experiment(z, exp) for z in b.zones))
+    return setups
+
+
+def _setup_for(c: ControllerConfig, setups: dict[tuple[str, str | None], Any]) -> Any:
     s = setups[setup_key(c)]
+    if not isinstance(s, ControllerSetup):  # a BuildingSetup: the loop applies the options
+        return s
     return c.options.apply(s) if c.family == "mpc" else s
 
 
@@ -149,6 +191,10 @@ def _worker(job: dict[str, Any]) -> RunResult:
             root.handlers[:] = [logging.handlers.QueueHandler(q)]
             root.setLevel(level)
     try:
+        if job.pop("loop", "zone") == "building":
+            from semantic_mpc.loop.building_loop import run_building_loop
+
+            return run_building_loop(**job)
         return run_closed_loop(**job)
     except SemanticMPCError as exc:
         return RunResult(status="failed", success=False, message=f"{job['controller'].name}: "
@@ -250,6 +296,10 @@ def run_experiment(
     t0 = _time.perf_counter()
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    if len(exp.periods) > 1:
+        return _run_periods(exp, out, workers=workers, progress=progress,
+                            timeseries=timeseries, controllers=controllers, report=report,
+                            data_dir=data_dir, tuning_cache=tuning_cache)
     chosen = [c for c in exp.controllers if controllers is None or c.name in controllers]
     if controllers:
         missing = sorted(set(controllers) - {c.name for c in exp.controllers})
@@ -259,6 +309,7 @@ def run_experiment(
     ts_url = (timeseries or exp.stores.resolve(out).timeseries)
     if data_dir is None and exp.path is not None:
         data_dir = exp.path.parent
+    multizone = exp.building.multizone
     tuning = _tune(exp, chosen, setups, out=out, data_dir=data_dir, cache_dir=tuning_cache)
     runs: dict[str, RunResult] = {}
     jobs = []
@@ -270,13 +321,18 @@ def run_experiment(
                                          controller=c.name)
                 continue
             c = chosen[i] = with_margins(c, t)
-        jobs.append({
-            "setup": _setup_for(c, setups), "controller": c, "plant": exp.plant,
+        job = {
+            "controller": c, "plant": exp.plant,
             "timeseries": store_url_for(ts_url, c.name), "start": exp.period.start,
             "end": exp.period.end, "out": out / "runs" / c.name, "seed": exp.seed,
             "sensor_noise": exp.sensor_noise, "data_dir": data_dir, "faults": exp.faults,
-            "warmup": exp.period.warmup, "building": exp.building,
-        })
+            "warmup": exp.period.warmup,
+        }
+        if multizone:
+            job.update(loop="building", building=_setup_for(c, setups), source=exp.building)
+        else:
+            job.update(setup=_setup_for(c, setups), building=exp.building)
+        jobs.append(job)
     # the most expensive runs first, so that the cheap ones fill the other workers
     rank = {"every_step": 0, "event": 1, "periodic": 2, "event-relative": 3, "never": 4}
     jobs.sort(key=lambda j: rank.get(getattr(j["controller"].options, "si_mode", ""), 5))
@@ -302,10 +358,20 @@ def run_experiment(
             kpis[c.name] = k
     o_names = oracle_names(chosen)
     summary = _summary(kpis, wall=_time.perf_counter() - t0, oracle=o_names)
-    from semantic_mpc.loop.kpi import kpi_table, oracle_table
+    from semantic_mpc.loop.kpi import defaults_table, kpi_table, oracle_table, zone_table
 
-    currency = tariff_currency(next(iter(setups.values())))
+    first = next(iter(setups.values()))
+    currency = tariff_currency(first if isinstance(first, ControllerSetup) else first.zones[0])
     table = kpi_table(kpis, currency=currency)
+    zone_kpis = {c.name: runs[c.name].zones for c in chosen if runs[c.name].zones}
+    defaults = next((r.defaults for r in runs.values() if r.defaults), [])
+    if multizone:
+        summary["zones"] = {name: {lab: {key: k.to_dict()[key] for key in _JSON_KEYS}
+                                   for lab, k in zk.items()} for name, zk in zone_kpis.items()}
+        summary["defaults"] = len(defaults)
+        table += "\n\n" + zone_table(zone_kpis, kpis, currency=currency)
+        if defaults:
+            table += "\n\n" + defaults_table(defaults)
     if o_names is not None:
         o_table = oracle_table(kpis, oracle=o_names[0], baseline=o_names[1], currency=currency)
         if o_table:
@@ -324,8 +390,9 @@ def run_experiment(
     if report and kpis and complete:
         from semantic_mpc.loop.report import write_report
 
-        rep = write_report(out, runs=runs, summary=summary, title=exp.name,
-                           n_s=next(iter(setups.values())).n_s, currency=currency)
+        n_s = first.n_s if isinstance(first, ControllerSetup) else first.zones[0].n_s
+        rep = write_report(out, runs=runs, summary=summary, title=exp.name, n_s=n_s,
+                           currency=currency)
         report_path = rep.path
     wall = _time.perf_counter() - t0
     summary["wall_s"] = wall
@@ -333,6 +400,10 @@ def run_experiment(
                            "kpis": {n: k.to_dict() for n, k in kpis.items()}}
     if tuning:
         doc["tuning"] = {n: t.to_dict() for n, t in tuning.items()}
+    if multizone:
+        doc["zones"] = {name: {lab: k.to_dict() for lab, k in zk.items()}
+                        for name, zk in zone_kpis.items()}
+        doc["defaults"] = defaults
     kpi_json.write_text(json.dumps(doc, indent=2), encoding="utf-8")
     failed = [r.message for r in runs.values() if not r.success]
     return ExperimentResult(
@@ -343,8 +414,58 @@ def run_experiment(
         kpi_json=kpi_json, kpi_markdown=table, currency=currency)
 
 
+def _run_periods(exp: Experiment, out: Path, **kw: Any) -> ExperimentResult:
+    """``[periods.NAME]``: the experiment once per period, into ``out/NAME``; the summary,
+    ``kpis.json`` and ``kpis.md`` hold every period's under its name, ``report.html`` links
+    the periods' reports."""
+    import html
+
+    t0 = _time.perf_counter()
+    results: dict[str, ExperimentResult] = {}
+    for pname, period in exp.periods.items():
+        sub = dataclasses.replace(exp, period=period, periods={},
+                                  name=f"{exp.name} ({pname})")
+        results[pname] = run_experiment(sub, out / pname, **kw)
+    wall = _time.perf_counter() - t0
+    summary: dict[str, Any] = {"periods": {n: r.summary for n, r in results.items()},
+                               "wall_s": wall}
+    doc = {"periods": {n: json.loads(r.kpi_json.read_text(encoding="utf-8"))
+                       for n, r in results.items()
+                       if r.kpi_json is not None and r.kpi_json.is_file()}, "wall_s": wall}
+    kpi_json = out / "kpis.json"
+    kpi_json.write_text(json.dumps(doc, indent=2), encoding="utf-8")
+    complete = all(r.kpi_markdown for r in results.values())
+    table = ""
+    if complete:
+        table = "\n\n".join(
+            f"## {n}: {exp.periods[n].start.isoformat()} to {exp.periods[n].end.isoformat()}"
+            f"\n\n{r.kpi_markdown}" for n, r in results.items())
+        (out / "kpis.md").write_text(table + "\n", encoding="utf-8")
+    report_path = None
+    if all(r.report_path is not None for r in results.values()):
+        report_path = out / "report.html"
+        links = "".join(f"<li><a href='{html.escape(n)}/report.html'>{html.escape(n)}</a>: "
+                        f"{html.escape(exp.periods[n].start.isoformat())} to "
+                        f"{html.escape(exp.periods[n].end.isoformat())}</li>"
+                        for n in results)
+        report_path.write_text(f"<!doctype html><html><head><meta charset='utf-8'><title>"
+                               f"{html.escape(exp.name)}</title></head><body><h1>"
+                               f"{html.escape(exp.name)}</h1><ul>{links}</ul></body></html>",
+                               encoding="utf-8")
+    ok = all(r.success for r in results.values())
+    failed = [f"{n}: {r.message}" for n, r in results.items() if not r.success]
+    return ExperimentResult(
+        status="done" if ok else ("failed" if any(r.status == "failed"
+                                                  for r in results.values()) else "partial"),
+        success=ok, message="; ".join(failed) if failed else
+        f"{len(results)} periods: " + ", ".join(f"{n}: {r.message}" for n, r in results.items()),
+        runs={f"{n}/{c}": run for n, r in results.items() for c, run in r.runs.items()},
+        summary=summary, out=out, wall_s=wall, report_path=report_path, kpi_json=kpi_json,
+        kpi_markdown=table, currency=next(iter(results.values())).currency)
+
+
 def _tune(exp: Experiment, chosen: list[ControllerConfig],
-          setups: dict[tuple[str, str | None], ControllerSetup], *, out: Path,
+          setups: dict[tuple[str, str | None], Any], *, out: Path,
           data_dir: Path | None, cache_dir: Path | None) -> dict[str, TuningResult]:
     """The margin search of every tuned controller (``rbc-tuned``), one after the other."""
     from semantic_mpc.loop.tuning import tune_rbc
@@ -353,8 +474,11 @@ def _tune(exp: Experiment, chosen: list[ControllerConfig],
     for c in chosen:
         if c.family != "rbc" or not getattr(c.options, "tune", False):
             continue
+        s = _setup_for(c, setups)
+        multi = not isinstance(s, ControllerSetup)
         found[c.name] = tune_rbc(
-            controller=c, setup=_setup_for(c, setups), plant=exp.plant, start=exp.period.start,
+            controller=c, setup=None if multi else s, building_setup=s if multi else None,
+            plant=exp.plant, start=exp.period.start,
             end=exp.period.end, out=out, seed=exp.seed, sensor_noise=exp.sensor_noise,
             warmup=exp.period.warmup, faults=exp.faults, building=exp.building,
             data_dir=data_dir, cache_dir=cache_dir)
