@@ -293,3 +293,32 @@ def test_two_state_zones_in_one_lp_with_their_filters():
     # the LP starts from every zone's filtered (air, mass, disturbance) state
     x0 = decs[-1].mpc.x_pred[0]
     assert x0.shape == (6,) and np.all(np.isfinite(x0)) and x0[1] != x0[0]
+
+
+def test_the_shifted_warm_start_of_a_building_lp_finds_the_same_optima():
+    """``MPCOptions.shift_basis`` on the general layout (states, outputs, moves and the power
+    limit per step): the same optimum as the plain warm start."""
+    from semantic_mpc.control.bench import bench_building, make_instances
+    from semantic_mpc.control.mpc import EconomicMPC, MPCOptions
+    from semantic_mpc.control.multizone import building_lp_setup
+
+    b = bench_building(3, variant="room", n_c=24)
+    s = b.zones[0]
+    lm, g = coupled_rc1([s.theta0.as_tuple()] * 3, b.coupling_matrix(), s.dt, [0, 0, 1, 1, 2, 2])
+    kw = dict(move_penalty=0.002, power_limit=3000.0)
+    plain = EconomicMPC(building_lp_setup(b), options=MPCOptions(**kw), model=lm)
+    shift = EconomicMPC(building_lp_setup(b), options=MPCOptions(shift_basis=True, **kw),
+                        model=lm)
+    u_prev = np.zeros(6)
+    for inst in make_instances(dataclasses.replace(s, actuators=s.actuators), n_steps=12):
+        d = np.tile(np.column_stack([inst.t_amb, inst.q_int * s.floor_area, inst.solar]), 3)
+        x0 = inst.t_zone0 + np.array([0.0, 0.5, -0.5])
+        args = dict(t_zone0=float(x0[0]), t_amb=inst.t_amb, solar=inst.solar, q_int=inst.q_int,
+                    price=inst.price, t_lower=np.repeat(inst.t_lower[:, None], 3, axis=1),
+                    t_upper=np.repeat(inst.t_upper[:, None], 3, axis=1), x0=x0, w=d @ g.T,
+                    u_prev=u_prev)
+        a, c = plain.solve(**args), shift.solve(**args)
+        assert a.success and c.success
+        assert a.cost == pytest.approx(c.cost, rel=1e-9, abs=1e-12)
+        assert a.power.max() <= 3000.0 + 1e-6
+        u_prev = a.u[0]

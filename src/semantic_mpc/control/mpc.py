@@ -776,27 +776,33 @@ class EconomicMPC:
         self._h.setBasis(b)
 
     def _shift_basis(self) -> None:
-        """Shift the stored basis one step forward (receding horizon warm start)."""
+        """Shift the stored basis one step forward (receding horizon warm start): every
+        per-step block of columns and rows (commands, states, slacks, moves, the power limit)
+        moves one step earlier and its last step is repeated."""
         h = self._h
-        if self.nx != 1 or self.ny != 1 or self._moves or self.options.power_limit is not None:
-            return  # the shift below knows the 1R1C layout only
         basis = h.getBasis()
         if not basis.valid:
             return
-        n, m = self.n, self.m
+        n, m, nx, ny = self.n, self.m, self.nx, self.ny
+        n_mv = self.n_moves if self._moves else 0
         col = list(basis.col_status)
         row = list(basis.row_status)
-        cu, ct, cl, ch = self._cols()
-        new_col = col[m:ct] + col[ct - m:ct]
-        for off in (ct, cl, ch):
-            blk = col[off:off + n]
-            new_col += blk[1:] + blk[-1:]
-        new_row = []
-        for off in (0, n, 2 * n):
-            blk = row[off:off + n]
-            new_row += blk[1:] + blk[-1:]
-        basis.col_status = new_col
-        basis.row_status = new_row
+
+        def shifted(xs: list[Any], blocks: list[tuple[int, int]]) -> list[Any]:
+            out: list[Any] = []
+            pos = 0
+            for steps, width in blocks:
+                blk = xs[pos:pos + steps * width]
+                out += blk[width:] + blk[-width:] if steps > 1 else blk
+                pos += steps * width
+            return out + xs[pos:]
+
+        col_blocks = [(n, m), (n, nx), (n, ny), (n, ny), (n_mv, m), (n_mv, m)]
+        row_blocks = [(n, nx), (n, ny), (n, ny), (n_mv, m)]
+        if self.options.power_limit is not None:
+            row_blocks.append((n, 1))
+        basis.col_status = shifted(col, col_blocks)
+        basis.row_status = shifted(row, row_blocks)
         h.setBasis(basis)
 
     # -- solve -------------------------------------------------------------------------------
