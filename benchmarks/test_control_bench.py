@@ -175,8 +175,8 @@ def test_mpc_theta_every_step(benchmark, instances):
 
 def test_bench_mpc_zones():
     """``semantic-mpc bench mpc --zones 1,2,4,8,16,32`` (issue 15): the building LP's p50 per
-    zone count. Target: no faster than linear growth, 32 zones <= 30 ms (recorded, not met on
-    this machine: docs/own-building.md has the figures)."""
+    zone count. Targets: 32 zones <= 30 ms (met on a quiet machine, 25-29 ms); growth no
+    faster than linear (not met: log-log slope 1.15, docs/control.md)."""
     import logging
 
     from semantic_mpc.control.bench import run_mpc_zones
@@ -187,3 +187,4 @@ def test_bench_mpc_zones():
         rows = out[variant]["zones"]
         assert [r["zones"] for r in rows] == [1, 2, 4, 8, 16, 32]
         assert all(r["max_model_residual_k"] < 1e-6 for r in rows)
+        assert rows[-1]["p50_ms"] <= 30.0, (variant, rows[-1])
