@@ -307,6 +307,16 @@ class MPCController:
         #: one-step prediction (a building's controller sets the interzone flows; 0 alone)
         self.q_extra = 0.0
 
+    @property
+    def predicted_next(self) -> float:
+        """The model's prediction of the next reading [degC] (NaN before the first step)."""
+        return self._pred_next
+
+    @property
+    def last_command(self) -> np.ndarray | None:
+        """The commands (m,) applied over the last step (None before the first)."""
+        return self._last_u
+
     # -- model helpers ---------------------------------------------------------------------
     def _theta3(self) -> np.ndarray:
         """θ in force as the 1R1C triple (the two-state model's steady-state equivalent)."""

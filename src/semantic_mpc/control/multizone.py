@@ -406,7 +406,7 @@ class BuildingMPCController:
             if c.kf is not None and c.kf.initialised:
                 x0[sl] = c.kf.x
                 continue
-            t = good if good is not None else c._pred_next
+            t = good if good is not None else c.predicted_next
             if t is None or not math.isfinite(t):
                 t = 0.5 * (horizons[z].t_lower[0] + horizons[z].t_upper[0])
             x0[sl] = [t, t, 0.0][:sl.stop - sl.start]
@@ -444,7 +444,7 @@ class BuildingMPCController:
         hs = _seq("histories", histories, nz)
         # the flows between zones over the coming step, from the readings (the model's
         # estimate where a reading is missing): the zones' one-step predictions count them
-        est = np.array([t[z] if math.isfinite(t[z]) else c._pred_next
+        est = np.array([t[z] if math.isfinite(t[z]) else c.predicted_next
                         for z, c in enumerate(self.zones)])
         diff = np.where(np.isfinite(est[None, :] - est[:, None]),
                         est[None, :] - est[:, None], 0.0)
@@ -463,9 +463,9 @@ class BuildingMPCController:
         res: MPCResult | None
         try:
             u_prev = None
-            if self.mpc_options.move_penalty > 0 and all(c._last_u is not None
+            if self.mpc_options.move_penalty > 0 and all(c.last_command is not None
                                                          for c in self.zones):
-                u_prev = np.concatenate([c._last_u for c in self.zones])
+                u_prev = np.concatenate([c.last_command for c in self.zones])
             lo = np.column_stack([np.asarray(h.t_lower, dtype=float)[:self.n_c] for h in hz])
             hi = np.column_stack([np.asarray(h.t_upper, dtype=float)[:self.n_c] for h in hz])
             res = self.mpc.solve(t_zone0=float(x0[self._air[0]]), t_amb=hz[0].t_amb,
