@@ -33,7 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="the paper's July experiment (Stuttgart, 2018 "
                                          "day-ahead prices)")
     p.add_argument("--shared", required=True, type=Path, help="the shared data folder")
-    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--out", type=Path, help="output folder (default: out/reproduce, "
+                                            "out/reproduce-rc with --plant rc)")
     p.add_argument("--plant", choices=("energyplus", "rc"), default="energyplus",
                    help="the plant: EnergyPlus (default) or the reference RC plant, which "
                         "also runs mpc-oracle (the bound) and reports each controller's share "
@@ -232,6 +233,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from semantic_mpc.loop.presets import EXAMPLES_DIR, REPRODUCE_PLANTS, reproduce_experiment
 
+    if args.out is None:  # as evaluate: a default folder, so that the command stands alone
+        args.out = Path("out/reproduce" + ("-rc" if args.plant == "rc" else ""))
     return _execute(reproduce_experiment(args.shared, plant=args.plant), args,
                     config=EXAMPLES_DIR / REPRODUCE_PLANTS[args.plant], shared=args.shared)
 
