@@ -170,26 +170,31 @@ def test_warmup_lead_grows_with_the_gap_and_is_capped(setup):
 
 
 def test_derived_gains_follow_the_zone_and_the_step(setup):
+    # tau_c = max(1800 s, 6 dt) = 1800 s at dt = 300 s: kp = C_z0 / tau_c, ti = min(RC, tau_c),
+    # on a Case 600-like zone (the effective C_z0 of the BESTEST graph, 2.08 MJ/K)
+    setup = dataclasses.replace(setup, theta0=dataclasses.replace(setup.theta0, c_z=2.08e6))
     rbc = RuleBasedController(setup, mode="setback")
     th = setup.theta0
     g_h, g_c = rbc.heating_gains, rbc.cooling_gains
-    # tau_c = max(1800 s, 6 dt) = 1800 s at dt = 300 s: kp = C_z0 / tau_c, ti = min(RC, tau_c)
     assert g_h.derived and g_c.derived
     assert g_h.kp == pytest.approx(th.c_z / 1800.0) and g_c.kp == pytest.approx(th.c_z / 1800.0)
     assert g_h.ti == pytest.approx(min(th.r_w * th.c_z, 1800.0))
     cap_h = sum(a.efficiency * a.q_max for a in setup.actuators if a.q_max > 0)
     assert g_h.capacity == pytest.approx(cap_h)
     assert g_h.proportional_band == pytest.approx(cap_h / g_h.kp)
-    # twice the capacity, twice the gain; a 15-min step slows the loop to tau_c = 6 dt
-    heavy = dataclasses.replace(setup, theta0=dataclasses.replace(th, c_z=2 * th.c_z),
-                                theta_upper=dataclasses.replace(setup.theta_upper,
-                                                                c_z=20 * th.c_z))
-    assert RuleBasedController(heavy).heating_gains.kp == pytest.approx(2 * g_h.kp)
+    assert g_h.proportional_band > 3.0  # the 2 K floor does not bind
+    # 1.5 times the capacity, 1.5 times the gain (the band stays above 2 K); a 15-min step
+    # slows the loop to tau_c = 6 dt
+    heavy = dataclasses.replace(setup, theta0=dataclasses.replace(th, c_z=1.5 * th.c_z))
+    assert RuleBasedController(heavy).heating_gains.kp == pytest.approx(1.5 * g_h.kp)
+    # seven times (Case 900's C_z0 against Case 600's): the band floor of 2 K binds
+    c900 = dataclasses.replace(setup, theta0=dataclasses.replace(th, c_z=7 * th.c_z))
+    assert RuleBasedController(c900).heating_gains.proportional_band == pytest.approx(2.0)
     slow = dataclasses.replace(setup, dt=900.0)
     assert RuleBasedController(slow).heating_gains.kp == pytest.approx(th.c_z / 5400.0)
-    # the proportional band never falls below 0.5 K: kp <= Q_max / 0.5 K
+    # the proportional band never falls below 2 K: kp <= Q_max / 2 K
     tiny = RuleBasedController(setup, RBCConfig(pi_time_constant=60.0))
-    assert tiny.heating_gains.kp == pytest.approx(cap_h / 0.5)
+    assert tiny.heating_gains.kp == pytest.approx(cap_h / 2.0)
     # gains given in the config win
     fixed = RuleBasedController(setup, RBCConfig(kp_heating=1500.0, ti_heating=1800.0))
     assert (fixed.heating_gains.kp, fixed.heating_gains.ti) == (1500.0, 1800.0)

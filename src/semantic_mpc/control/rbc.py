@@ -40,8 +40,13 @@ rules for model reduction and PID controller tuning", J. Process Control 13 (200
 - the actuators' power enters through the proportional band ``Q_max / kp`` (the error at
   which a loop's proportional part alone is at full power; Case 600 with the default
   ``tau_c``: 3.4 K heating, 4.2 K cooling) and the anti-windup limit; ``kp`` is capped at
-  ``Q_max / min_proportional_band`` (0.5 K) so that a zone with small actuators does not get
-  a loop that acts on/off.
+  ``Q_max / min_proportional_band`` (2 K) so that a zone whose capacity is large against its
+  actuators' power does not get a loop that acts on/off on its light air node. Case 900 (C_z0
+  14.8 MJ/K, seven times Case 600's, with the same actuators) has a derived band of 0.5 K;
+  with that band its set-back RBC switched the radiator 143 times a day and left 7.0 K h of
+  occupied discomfort (worst 2.6 K) in the first January week on EnergyPlus (Stuttgart); with
+  2 K it switches 6.9 times a day at 0.52 K h (worst 0.50 K) for 3 % more cost, with 3 K 4.9
+  times at 0.71 K h. Case 600's bands are wider than 2 K, so its loops are unchanged.
 - why ``tau_c`` is not shorter: C_z0 holds the capacity that a change of the zone temperature
   moves over hours. Within one 5-min step the HVAC heat moves the air node and the surfaces'
   first layers only: on the reference RC plant of Case 600 one step at full heating (3.9 kW)
@@ -116,7 +121,7 @@ class RBCConfig:
     pi_time_constant: the closed-loop time constant tau_c [s] the derived gains aim at; None
         (default) = max(1800 s, 6 dt).
     min_proportional_band: least error [K] at which a loop with derived gains is at full power
-        (0.5 K).
+        (2 K; module docstring).
     heating_order: actuator kinds that heat, filled in this order.
     optimal_start: morning warm-up / cool-down before occupancy; None (default) = on in
         ``setback`` mode, off in ``paper`` mode (the paper's unoccupied-off rule).
@@ -147,7 +152,7 @@ class RBCConfig:
     kp_cooling: float | None = None
     ti_cooling: float | None = None
     pi_time_constant: float | None = None
-    min_proportional_band: float = 0.5
+    min_proportional_band: float = 2.0
     heating_order: tuple[str, ...] = ("radiator", "heating_coil", "reheat_coil")
     optimal_start: bool | None = None
     warmup_rate: float | None = None
