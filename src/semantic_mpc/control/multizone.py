@@ -155,8 +155,8 @@ def coupled_model(blocks: Sequence[ZoneBlock], h: Any, dt: float, actuator_zone:
     a_d, b_d, g_d = phi[:n, :n], phi[:n, n:n + m], phi[:n, n + m:]
     if drop_below > 0 and nz > 1:
         a_d, b_d, g_d = (_sparsify(x, drop_below) for x in (a_d, b_d, g_d))
-    # the zones' disturbance states, after each zone's own states
-    keep = [i for z in range(nz) for i in range(off[z], off[z + 1])]
+    # the zones' disturbance states, after each zone's own states: the exponential's states
+    # (in zone order) go to rows ``ri`` of the full model
     rows: list[int] = []
     big = sum(b.nx for b in blocks)
     a_full = np.zeros((big, big))
@@ -174,9 +174,9 @@ def coupled_model(blocks: Sequence[ZoneBlock], h: Any, dt: float, actuator_zone:
         c_full[z, pos + blk.air] = 1.0
         pos += blk.nx
     ri = np.array(rows)
-    a_full[np.ix_(ri, ri)] += a_d[np.ix_(keep, keep)]
-    b_full[ri] = b_d[keep]
-    g_full[ri] = g_d[keep]
+    a_full[np.ix_(ri, ri)] += a_d
+    b_full[ri] = b_d
+    g_full[ri] = g_d
     model = LinearModel(a=a_full, b=b_full, c=c_full,
                         names=tuple(names) if names and len(names) == big else ())
     return model, g_full
