@@ -135,8 +135,10 @@ def test_no_simultaneous_heating_and_cooling_even_at_negative_prices():
     setup = bench_setup(n_c=48)
     rng = np.random.default_rng(7)
     inst = _inst(48, rng, t_zone0=23.0, price=np.full(48, -0.05))  # paid to consume
-    raw = EconomicMPC(setup, options=MPCOptions(net_opposing=False)).solve(**inst)
-    net = EconomicMPC(setup).solve(**inst)
+    tariff = MPCOptions(price_floor=None)  # the LP sees the negative prices as they are
+    raw = EconomicMPC(setup, options=MPCOptions(net_opposing=False, price_floor=None)
+                      ).solve(**inst)
+    net = EconomicMPC(setup, options=tariff).solve(**inst)
     heat = np.array([a.q_max > 0 for a in setup.actuators])
     both_raw = (raw.u[:, heat].sum(axis=1) > 1e-6) & (raw.u[:, ~heat].sum(axis=1) > 1e-6)
     assert both_raw.any()  # the LP does plan both at once when paid for it
@@ -148,6 +150,36 @@ def test_no_simultaneous_heating_and_cooling_even_at_negative_prices():
     gain = np.array([1000.0, -2000.0])
     u = net_opposing(np.array([[0.5, 0.1], [0.1, 0.5], [0.2, 0.1], [0.0, 0.3]]), gain)
     np.testing.assert_allclose(u, [[0.3, 0.0], [0.0, 0.45], [0.0, 0.0], [0.0, 0.3]])
+
+
+def test_negative_prices_do_not_buy_energy_for_the_payment_alone():
+    """A mild day inside the band needs no HVAC: at negative prices the tariff's LP still
+    buys energy to be paid (it runs heating and cooling at once, netted to a cooling that the
+    zone does not need; across steps it alternates, the pulses measured in Stuttgart's
+    January);
+    with the default price floor (0 EUR/kWh) the plan buys nothing, and the energy cost it
+    reports is the tariff's."""
+    setup = bench_setup(n_c=48)
+    n = 48
+    price = np.where(np.arange(n) < 24, -0.06, 0.10)
+    inst = dict(t_zone0=23.0, t_amb=np.full(n, 23.0), solar=np.zeros(n),
+                q_int=np.zeros(n), price=price, t_lower=np.full(n, 21.0),
+                t_upper=np.full(n, 25.0))
+    paid = EconomicMPC(setup, options=MPCOptions(price_floor=None)).solve(**inst)
+    floored = EconomicMPC(setup).solve(**inst)
+    assert paid.success and floored.success
+    assert paid.u[:24].sum() > 1.0 and paid.energy_cost < 0.0
+    assert paid.t_pred[24] < 22.5  # cooled for the payment
+    assert floored.energy == pytest.approx(0.0, abs=1e-9)
+    assert floored.u.sum() == pytest.approx(0.0, abs=1e-9)
+    # where energy is bought, energy_cost is priced at the tariff, not at the floor
+    cold = dict(inst, t_amb=np.full(n, 0.0), t_zone0=21.0)
+    res = EconomicMPC(setup).solve(**cold)
+    assert res.energy_cost == pytest.approx(
+        float((res.power * price).sum() * 300.0 / 3.6e6), rel=1e-9)
+    assert res.energy_cost < float((res.power * np.maximum(price, 0)).sum() * 300.0 / 3.6e6)
+    with pytest.raises(ValidationError, match="price_floor"):
+        MPCOptions(price_floor=float("nan"))
 
 
 def test_horizon_errors_learn_a_growing_bias_per_step():

@@ -190,14 +190,14 @@ class Controller(Protocol):
     def restore(self, state: dict[str, Any]) -> None: ...
 
 
-def _mpc_options(setup: ControllerSetup) -> MPCOptions:
+def _mpc_options(setup: ControllerSetup, price_floor: float | None = 0.0) -> MPCOptions:
     """The MPC's back-off from the setup's (the graph's, or the experiment's) settings."""
     mode = setup.back_off_mode
     if mode == "fixed" and setup.back_off_lower == 0.0 and setup.back_off_upper == 0.0:
         mode = "none"
     return MPCOptions(backoff_mode=mode, backoff_lower=setup.back_off_lower,
                       backoff_upper=setup.back_off_upper, quantile=setup.back_off_quantile,
-                      move_penalty=setup.move_penalty)
+                      move_penalty=setup.move_penalty, price_floor=price_floor)
 
 
 def _plausible(t_zone: float) -> bool:
@@ -264,10 +264,12 @@ class MPCController:
                                   f"bounds in the setup (derived from the graph's envelope)")
             self.theta2 = np.array(setup.theta2_0, dtype=float)
             lm = self._model2(setup_model(setup, self.theta2))
-            self.mpc = EconomicMPC(setup, options=mpc_options or _mpc_options(setup), model=lm)
+            self.mpc = EconomicMPC(setup, options=mpc_options
+                                   or _mpc_options(setup, o.price_floor), model=lm)
             self.kf = MassKalmanFilter(lm)
         else:
-            self.mpc = EconomicMPC(setup, options=mpc_options or _mpc_options(setup))
+            self.mpc = EconomicMPC(setup,
+                                   options=mpc_options or _mpc_options(setup, o.price_floor))
         kw: dict[str, Any] = {"mode": o.si_mode, "objective": o.si_objective}
         if o.margin is not None:
             kw["margin"] = float(o.margin)

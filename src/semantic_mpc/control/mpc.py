@@ -126,6 +126,13 @@ class MPCOptions:
     power_limit: a limit [W] on the purchased power of all actuators together at every step
         (a building's connection or contract limit; ``sum_j |Q_j| u[i, j] <= power_limit``, a
         hard row: the plan stays feasible since all-off meets it); None = no limit.
+    price_floor: the LP prices energy at ``max(price, price_floor)`` [EUR/kWh]: at negative
+        prices the plan buys energy where it serves comfort or saves later purchases, never for
+        the payment alone -- with the tariff's negative prices the LP earns by heating and
+        cooling in alternation (measured: Stuttgart, 1 January 2018, day-ahead down to -0.076
+        EUR/kWh, Case 900: 15 cooling pulses between heating steps in January, where the
+        thermostat never cools). The reported ``energy_cost`` stays the tariff's. None = the
+        tariff's prices as they are (the oracle's bound).
     """
 
     backoff_mode: str = "none"
@@ -145,6 +152,7 @@ class MPCOptions:
     min_count: int = 36
     shift_basis: bool = False
     power_limit: float | None = None
+    price_floor: float | None = 0.0
 
     def __post_init__(self) -> None:
         if self.backoff_mode not in BACKOFF_MODES:
@@ -186,6 +194,11 @@ class MPCOptions:
                 and math.isfinite(self.power_limit) and self.power_limit > 0):
             raise ValidationError(f"MPCOptions.power_limit: expected a positive power in W or "
                                   f"None, got {self.power_limit!r}")
+        if self.price_floor is not None and not (
+                isinstance(self.price_floor, int | float) and not isinstance(self.price_floor, bool)
+                and math.isfinite(self.price_floor)):
+            raise ValidationError(f"MPCOptions.price_floor: expected a finite price in EUR/kWh "
+                                  f"or None, got {self.price_floor!r}")
         if not self.time_limit > 0:
             raise ValidationError(f"MPCOptions.time_limit: expected > 0 s, got "
                                   f"{self.time_limit!r}")
@@ -627,6 +640,7 @@ class EconomicMPC:
         self._row_lo = np.array(lp.row_lower_, dtype=float)
         self._row_hi = np.array(lp.row_upper_, dtype=float)
         self._cost_u = np.zeros(n * m)
+        self._energy_u = np.zeros(n * m)
         self._has_basis = False
 
     # -- in-place updates --------------------------------------------------------------------
@@ -891,6 +905,11 @@ class EconomicMPC:
         h.changeRowsBounds(self._nrow, self._all_rows, lo, hi)
         # costs of u
         cu = (price * (self.dt / _J_PER_KWH))[:, None] * self.p_max[None, :]
+        self._energy_u = cu.reshape(-1)  # the tariff's cost of u (the reported energy cost)
+        floor = self.options.price_floor
+        if floor is not None and float(price.min()) < floor:
+            cu = (np.maximum(price, floor) * (self.dt / _J_PER_KWH))[:, None] \
+                * self.p_max[None, :]
         self._cost_u = cu.reshape(-1)
         h.changeColsCost(n * m, self._u_cols, self._cost_u)
         if not warm_start:
@@ -944,7 +963,7 @@ class EconomicMPC:
             u=u, t_pred=y, slack_lower=s_lo[:, 0] if ny == 1 else s_lo,
             slack_upper=s_hi[:, 0] if ny == 1 else s_hi,
             cost=float(h.getObjectiveValue()),  # = getInfo()'s, without copying the info
-            energy_cost=float(self._cost_u @ u.reshape(-1)), energy=energy, power=power,
+            energy_cost=float(self._energy_u @ u.reshape(-1)), energy=energy, power=power,
             q_hvac=u @ self.gain, backoff=backoff, solve_time=solve_time,
             total_time=_time.perf_counter() - t_start,
             iterations=int(h.getInfoValue("simplex_iteration_count")[1]), x_pred=xs)

@@ -351,7 +351,8 @@ class BuildingMPCController:
         self.mpc_options = MPCOptions(backoff_mode=mode, backoff_lower=z0.back_off_lower,
                                       backoff_upper=z0.back_off_upper,
                                       move_penalty=z0.move_penalty,
-                                      power_limit=building.power_limit)
+                                      power_limit=building.power_limit,
+                                      price_floor=self.options.price_floor)
         self.setup = building_lp_setup(dataclasses.replace(
             building, zones=tuple(c.setup for c in self.zones)))
         self._act_zone = np.array([z for z, c in enumerate(self.zones)

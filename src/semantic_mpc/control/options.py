@@ -64,6 +64,8 @@ class MPCControllerOptions:
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
     command_mode: "power" (actuator shares) or "setpoint" (heating/cooling set-points from the
         optimal trajectory, for a plant whose thermostat tracks them).
+    price_floor: the LP's energy price is at least this [EUR/kWh] (``MPCOptions.price_floor``:
+        0 = negative prices are not chased by burning energy); "none" = the tariff's prices.
     fallback_plan_h: after a failed solve, the last optimal plan's next moves are applied for
         at most this long [h] (and never past its horizon), then the rule-based fallback.
     """
@@ -88,6 +90,7 @@ class MPCControllerOptions:
     forecast_seed: int | None = None
     command_mode: str = "power"
     fallback_plan_h: float = 1.0
+    price_floor: float | None = 0.0
 
     def apply(self, setup: ControllerSetup) -> ControllerSetup:
         """``setup`` with this controller's overrides of the graph's settings in force."""
@@ -203,6 +206,14 @@ def _parse_mpc(data: Mapping[str, Any], where: str) -> MPCControllerOptions:
             kw[opt] = _back_off(value, key)
         elif opt in _MPC_NUMBERS:
             kw[opt] = _number(value, key, strict=_MPC_NUMBERS[opt])
+        elif opt == "price_floor":
+            if value == "none":
+                kw[opt] = None
+            elif isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not math.isfinite(value):
+                raise ConfigError(f"{key}: expected a price in EUR/kWh or 'none', got {value!r}")
+            else:
+                kw[opt] = float(value)
         elif opt == "offset_free":
             if not isinstance(value, bool):
                 raise ConfigError(f"{key}: expected true or false, got {value!r}")

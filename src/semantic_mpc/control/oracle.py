@@ -138,7 +138,7 @@ class OracleController:
                                   f"c {model.c.shape}, b {model.b.shape}")
         b = float(self.options.back_off)
         opts = MPCOptions(backoff_mode="fixed" if b > 0 else "none", backoff_lower=b,
-                          backoff_upper=b)
+                          backoff_upper=b, price_floor=None)  # a bound: the tariff as it is
         self.model = model
         self.mpc = EconomicMPC(self.setup, options=opts, model=model)
         self._plant = plant
