@@ -155,6 +155,10 @@ def test_graph_plant_refuses_another_buildings_controller(shared_data: Path,
                    context=PlantContext(setup=setup))
     with pytest.raises(ConfigError, match=r"plant\.ifc: give the building as 'ifc'"):
         parse_plant_options({"kind": "energyplus-graph", "weather": str(weather)}, _Reader())
+    assert opts["furniture_capacity"] == 0.0  # empty zones unless the experiment says
+    with pytest.raises(ConfigError, match=r"plant\.furniture_capacity: expected a non-negative"):
+        parse_plant_options({"kind": "energyplus-graph", "weather": str(weather),
+                             "ifc": "x.ifc", "furniture_capacity": -1.0}, _Reader())
 
 
 def test_cli_graph_model_lists_the_defaults(shared_data: Path, capsys: pytest.CaptureFixture

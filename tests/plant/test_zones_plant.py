@@ -240,3 +240,29 @@ def test_the_zones_of_building_setup_drive_the_plant(shared_data: Path, stuttgar
     assert labels == list(building.labels)
     out = _run(plant, [[1000.0 * (i + 1) for i in range(len(zones))]] * 8)
     assert out[-1].q_hvac == tuple(1000.0 * (i + 1) for i in range(len(zones)))
+
+
+def test_furniture_lumped_with_the_air_slows_a_small_rooms_response(
+        sb55: MultiZoneBuilding, stuttgart: Path) -> None:
+    """``furniture_capacity`` (the plant option) adds the controllers' air-node furniture
+    (12.6 kJ/(m3 K)) to every zone's air through EnergyPlus' capacity multiplier: a 2 kW step
+    into space 2 (13 m2) then moves its air far less within the step (measured over 15 min:
+    14.3 K bare, 1.9 K furnished); the value is listed."""
+    import dataclasses
+
+    from semantic_mpc.integration.envelope import FURNITURE_CAPACITY
+    from semantic_mpc.plant.idf_graph import furniture_multiplier
+
+    furnished = dataclasses.replace(sb55, furniture_capacity=FURNITURE_CAPACITY)
+    steps = [[0.0] * 4, [0.0] * 4, [0.0, 0.0, 2000.0, 0.0]]
+    bare = _run(_zones_plant(sb55, stuttgart), steps)
+    plant = _zones_plant(furnished, stuttgart)
+    assert "ZoneCapacitanceMultiplier:ResearchSpecial" in plant.idf_text
+    assert "ZoneCapacitanceMultiplier" not in _zones_plant(sb55, stuttgart).idf_text
+    assert furniture_multiplier(FURNITURE_CAPACITY) == pytest.approx(1 + 12.6e3 / 1206.0)
+    listed = [d for d in plant.defaults if d["what"] == "furniture capacity"]
+    assert len(listed) == 1 and "12600" in listed[0]["value"]
+    slow = _run(plant, steps)
+    rise_bare = bare[3].t_zones[2] - bare[2].t_zones[2]
+    rise_furn = slow[3].t_zones[2] - slow[2].t_zones[2]
+    assert rise_bare > 2.0 and 0.0 < rise_furn < 0.6 * rise_bare, (rise_bare, rise_furn)

@@ -91,6 +91,9 @@ class MultiZoneBuilding:
     #: (clockwise from north); ``north_axis_source`` says where it came from when assumed
     north_axis: float = 0.0
     north_axis_source: str = ""
+    #: furniture and contents lumped with each zone's air [J/(m3 K) of zone volume] (the
+    #: plant's ``furniture_capacity`` option; 0 = empty zones, as ASHRAE 140's test cell)
+    furniture_capacity: float = 0.0
 
     def zone(self, name: str) -> ZoneModel:
         for z in self.zones:

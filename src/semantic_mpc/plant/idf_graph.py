@@ -42,9 +42,17 @@ from semantic_mpc.plant.idf import (
     _vertices,
 )
 
-__all__ = ["actuator_objects", "graph_idf", "idf_assumptions"]
+__all__ = ["actuator_objects", "furniture_multiplier", "graph_idf", "idf_assumptions"]
 
 _KINDS = {"wall": "Wall", "roof": "Roof", "ceiling": "Ceiling", "floor": "Floor"}
+
+
+def furniture_multiplier(capacity: float) -> float:
+    """EnergyPlus' zone air temperature capacity multiplier that adds ``capacity`` [J/(m3 K)]
+    of furniture to the air's own ``rho c_p`` (the dry air of ``integration.envelope``)."""
+    from semantic_mpc.integration.envelope import AIR_DENSITY, AIR_SPECIFIC_HEAT
+
+    return 1.0 + float(capacity) / (AIR_DENSITY * AIR_SPECIFIC_HEAT)
 
 
 def actuator_objects(zones: Sequence[str]) -> list[tuple[str, str]]:
@@ -100,6 +108,9 @@ def graph_idf(building: MultiZoneBuilding, *, start_local: _dt.date, end_local: 
     ]
     for z in b.zones:
         parts.append(_obj("Zone", z.name, 0.0, 0.0, 0.0, 0.0, 1, 1, None, z.volume, z.floor_area))
+    if b.furniture_capacity > 0:  # furniture lumped with the air, as the controller's model has
+        parts.append(_obj("ZoneCapacitanceMultiplier:ResearchSpecial", "SMPC furniture", None,
+                          furniture_multiplier(b.furniture_capacity), 1.0, 1.0, 1.0))
     seen: set[str] = set()
     for s in b.surfaces:
         if s.construction.name not in seen:
@@ -243,4 +254,12 @@ def idf_assumptions(building: MultiZoneBuilding, *, actuated: Sequence[str] = ()
         "FullInteriorAndExterior requires; FullExterior puts the transmitted beam on the "
         "floor")
     add("terrain", "site", "Country", "not in the graph: open country wind profile")
+    if b.furniture_capacity > 0:
+        add("furniture capacity", "every zone",
+            f"{b.furniture_capacity:g} J/(m3 K) of zone volume lumped with the air "
+            f"(ZoneCapacitanceMultiplier:ResearchSpecial, temperature capacity multiplier "
+            f"{furniture_multiplier(b.furniture_capacity):.3g})",
+            "not in the graph: the plant option furniture_capacity; the controllers' "
+            "two-state air node assumes the same (integration.envelope.FURNITURE_CAPACITY, "
+            "BRI-EES-House heat_load_calc)")
     return out

@@ -314,7 +314,7 @@ def _rc(options: Mapping[str, Any], *, start: pd.Timestamp, end: pd.Timestamp, d
 
 
 _GRAPH_KEYS = {"weather", "ifc", "spec", "graph", "zone", "other_zones", "other_setpoints",
-               "internal_gains", "gains_w"}
+               "internal_gains", "gains_w", "furniture_capacity"}
 
 
 def _parse_energyplus_graph(table: Mapping[str, Any], reader: OptionReader) -> dict[str, Any]:
@@ -354,21 +354,30 @@ def _parse_energyplus_graph(table: Mapping[str, Any], reader: OptionReader) -> d
     if isinstance(w, bool) or not isinstance(w, int | float) or not math.isfinite(w) or w < 0:
         raise reader.err("plant.gains_w", f"expected a non-negative power in W, got {w!r}")
     out["gains_w"] = float(w)
+    f = table.get("furniture_capacity", 0.0)
+    if isinstance(f, bool) or not isinstance(f, int | float) or not math.isfinite(f) or f < 0:
+        raise reader.err("plant.furniture_capacity", f"expected a non-negative capacity in "
+                                                     f"J/(m3 K) of zone volume, got {f!r}")
+    out["furniture_capacity"] = float(f)
     return out
 
 
 def _graph_model(options: Mapping[str, Any]) -> Any:
     """The plant's :class:`MultiZoneBuilding` from its own IFC/graph (ConfigError on bad
     sources, naming the problem)."""
+    import dataclasses
+
     from semantic_mpc.errors import ValidationError
     from semantic_mpc.plant.graph_plant import model_from_sources
 
     try:
-        return model_from_sources(weather=options["weather"], ifc=options.get("ifc"),
-                                  spec=options.get("spec"), graph=options.get("graph"),
-                                  internal_gains=options.get("gains_w", 0.0))
+        model = model_from_sources(weather=options["weather"], ifc=options.get("ifc"),
+                                   spec=options.get("spec"), graph=options.get("graph"),
+                                   internal_gains=options.get("gains_w", 0.0))
     except ValidationError as exc:
         raise ConfigError(f"plant: {exc}") from None
+    return dataclasses.replace(model,
+                               furniture_capacity=options.get("furniture_capacity", 0.0))
 
 
 def _not_of_building(source: Any, model: Any, label: str, zone: str) -> ConfigError:
