@@ -590,6 +590,9 @@ def si2_dataset(*, n_samples: int = 2016, seed: int = 0, noise: float = 0.01,
 #: BESTEST HVAC: cooling coil, heating coil, reheat coil, radiator); "room" = a room's radiator
 #: and cooling unit (its cooling coil and radiator)
 ZONE_VARIANTS: dict[str, tuple[int, ...]] = {"room": (0, 3), "paper": (0, 1, 2, 3)}
+#: the largest log-log slope of p50 against zones that counts as linear growth (1 plus the
+#: timing noise of a p50 over 48 solves)
+LINEAR_SLOPE_MAX = 1.05
 
 
 def bench_building(nz: int, *, h: float = 50.0, n_c: int = N_C, variant: str = "paper") -> Any:
@@ -629,7 +632,9 @@ def run_mpc_zones(*, zones: Sequence[int] = (1, 2, 4, 8, 16, 32), n_steps: int =
         out[variant] = {"actuators_per_zone": len(ZONE_VARIANTS[variant]), "zones": rows,
                         "loglog_slope": slope,
                         "ok_32": bool(big[0]["p50_ms"] <= 30.0) if big else None,
-                        "ok_linear": bool(slope <= 1.15) if math.isfinite(slope) else None}
+                        # linear growth = slope 1; 0.05 allows the p50s' timing noise
+                        "ok_linear": bool(slope <= LINEAR_SLOPE_MAX) if math.isfinite(slope)
+                        else None}
     return out
 
 
