@@ -171,6 +171,7 @@ def test_spec_element_pattern_must_match(fzk: Graph) -> None:
 @pytest.mark.parametrize(("name", "kind", "zone"), [
     ("fzk-haus.toml", "energyplus-graph", None),  # every heated room, winter and summer
     ("fzk-haus-sb55.toml", "energyplus-graph", None),
+    ("fzk-haus-geometry.toml", "energyplus-graph", None),  # its boundaries ignored
     ("bestest600-chicago.toml", "energyplus", "BESTEST_case600"),
 ])
 def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: str | None
@@ -188,6 +189,7 @@ def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: s
         assert exp.periods["winter"].start.month == 1 and exp.periods["summer"].start.month == 7
     else:
         assert exp.building.zone == zone
+    assert exp.building.space_boundaries is (name != "fzk-haus-geometry.toml")
     if kind == "energyplus-graph":
         assert exp.plant.options["ifc"].is_file()
         assert exp.plant.options["other_zones"] == "ideal"

@@ -132,6 +132,18 @@ def test_period_and_building_checks(folder: Path):
                          base=folder, shared=None)
     with pytest.raises(ConfigError, match=r"stores\.timeseries: unsupported time-series"):
         load_experiment(write(folder, MINIMAL + '[stores]\ntimeseries = "sqlite:x"\n'))
+    assert load_experiment(write(folder, MINIMAL)).building.space_boundaries is True
+    (folder / "h.ifc").write_text("", encoding="utf-8")
+    ifc = MINIMAL.replace('graph = "g.ttl"', 'ifc = "h.ifc"\nspec = "g.ttl"')
+    exp = load_experiment(write(folder, ifc.replace('zone = "Z"',
+                                                    'zone = "Z"\nspace_boundaries = false')))
+    assert exp.building.space_boundaries is False
+    with pytest.raises(ConfigError, match=r"building\.space_boundaries: expected true"):
+        load_experiment(write(folder, ifc.replace('zone = "Z"',
+                                                  'zone = "Z"\nspace_boundaries = "no"')))
+    with pytest.raises(ConfigError, match=r"building\.space_boundaries: applies to a given "):
+        load_experiment(write(folder, MINIMAL.replace('zone = "Z"',
+                                                      'zone = "Z"\nspace_boundaries = false')))
 
 
 def test_examples_equal_the_embedded_presets():

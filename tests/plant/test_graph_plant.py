@@ -98,6 +98,15 @@ def test_fzk_haus_without_space_boundaries_geometry_path(shared_data: Path,
     kinds = [s.boundary for s in model.surfaces]
     assert kinds.count("zone") >= 10 and kinds.count("ground") == 6
     assert len(model.openings) == 13
+    # the same geometry path from the file as it is, its boundaries ignored by the option
+    ignored = model_from_sources(weather=weather, ifc=shared_data / "ifc" / "AC20-FZK-Haus.ifc",
+                                 space_boundaries=False)
+    assert sorted((s.zone, s.boundary, round(s.area, 6)) for s in ignored.surfaces) == sorted(
+        (s.zone, s.boundary, round(s.area, 6)) for s in model.surfaces)
+    with_them = model_from_sources(weather=weather,
+                                   ifc=shared_data / "ifc" / "AC20-FZK-Haus.ifc")
+    assert sorted(round(s.area, 6) for s in with_them.surfaces) != sorted(
+        round(s.area, 6) for s in model.surfaces)
     loads = annual_ideal_loads(model, weather=weather)
     # the same house as through its boundaries (15.97 MWh measured): within 10 %
     assert 14.5 < loads.heating < 17.6
@@ -156,6 +165,10 @@ def test_graph_plant_refuses_another_buildings_controller(shared_data: Path,
     with pytest.raises(ConfigError, match=r"plant\.ifc: give the building as 'ifc'"):
         parse_plant_options({"kind": "energyplus-graph", "weather": str(weather)}, _Reader())
     assert opts["furniture_capacity"] == 0.0  # empty zones unless the experiment says
+    assert opts["space_boundaries"] is None  # as the experiment's [building]
+    with pytest.raises(ConfigError, match=r"plant\.space_boundaries: expected true"):
+        parse_plant_options({"kind": "energyplus-graph", "weather": str(weather),
+                             "ifc": "x.ifc", "space_boundaries": "no"}, _Reader())
     with pytest.raises(ConfigError, match=r"plant\.furniture_capacity: expected a non-negative"):
         parse_plant_options({"kind": "energyplus-graph", "weather": str(weather),
                              "ifc": "x.ifc", "furniture_capacity": -1.0}, _Reader())

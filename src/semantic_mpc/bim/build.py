@@ -21,11 +21,13 @@ __all__ = ["build_graph"]
 
 def build_graph(*, ifc: str | Path | None = None, spec: str | Path | None = None,
                 base: str | None = None, zone_name: str | None = None,
-                progress: Callable[[int, int], None] | None = None) -> rdflib.Graph:
+                progress: Callable[[int, int], None] | None = None,
+                space_boundaries: bool = True) -> rdflib.Graph:
     """Merge the IFC graph (:func:`ifc_to_graph`) and a spec into one graph.
 
     ``spec`` is a TOML file or a Turtle file (``.ttl``, merged as is). ``base`` is the namespace
-    of instance IRIs (IFC nodes and spec nodes). ``zone_name`` replaces the TOML spec's
+    of instance IRIs (IFC nodes and spec nodes). ``space_boundaries=False`` ignores the IFC's
+    space boundaries (:func:`~semantic_mpc.bim.convert.ifc_to_graph`). ``zone_name`` replaces the TOML spec's
     ``[zone] name`` (a generated BESTEST IFC's one zone, so that one spec serves every case).
     Raises :class:`ConfigError` for spec errors
     (file and key) and :class:`GraphError` when neither input is given.
@@ -39,7 +41,8 @@ def build_graph(*, ifc: str | Path | None = None, spec: str | Path | None = None
     if ifc is not None:
         from semantic_mpc.bim.convert import ifc_to_graph  # ifcopenshell: imported on use
 
-        result = ifc_to_graph(Path(ifc), base=base, progress=progress)
+        result = ifc_to_graph(Path(ifc), base=base, progress=progress,
+                              space_boundaries=space_boundaries)
         ifc_graph = result.graph
         ifc_base = ifc_base or result.base
         graph += ifc_graph

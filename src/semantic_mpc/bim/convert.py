@@ -529,8 +529,10 @@ def _boundary_area(rel, scale: float) -> float | None:  # noqa: ANN001
 
 class _Converter:
     def __init__(self, model, *, path: Path, base: str | None,  # noqa: ANN001
-                 progress: Callable[[int, int], None] | None) -> None:
+                 progress: Callable[[int, int], None] | None,
+                 space_boundaries: bool = True) -> None:
         self.model = model
+        self.space_boundaries = space_boundaries
         self.path = path
         self.units = UnitTable(model)
         self.props = _Props(model, self.units)
@@ -801,7 +803,11 @@ class _Converter:
         boundary_area: dict[tuple[int, int], float] = {}
         space_ids = {s.id() for s in spaces}
         faces: list[dict] = []  # one per boundary: rel, space, element, area, polygon, holes
-        for rel in self.model.by_type("IfcRelSpaceBoundary"):
+        rels = self.model.by_type("IfcRelSpaceBoundary") if self.space_boundaries else []
+        if not self.space_boundaries and self.model.by_type("IfcRelSpaceBoundary"):
+            self.warnings.append("the file's IfcRelSpaceBoundary relations are ignored "
+                                 "(space_boundaries = false): faces from the geometry")
+        for rel in rels:
             space = rel.RelatingSpace
             element = rel.RelatedBuildingElement
             if space is None or space.id() not in space_ids or element is None:
@@ -1141,19 +1147,23 @@ def _check_base(base: str | None) -> None:
 
 
 def ifc_to_graph(path: str | Path, *, base: str | None = None,
-                 progress: Callable[[int, int], None] | None = None) -> ConversionResult:
+                 progress: Callable[[int, int], None] | None = None,
+                 space_boundaries: bool = True) -> ConversionResult:
     """Convert an IFC2X3/IFC4 file to a BOT/BEO/PROPS graph (see ``docs/bim.md``).
 
     ``base`` is the namespace of the instance IRIs (default ``INST + slug(building name) +
     "/"``). ``progress(done, total)`` is called as the conversion advances (the CLI draws a
-    bar with it). Raises :class:`~semantic_mpc.errors.IFCError` naming the file and the reason
+    bar with it). ``space_boundaries=False`` ignores the file's ``IfcRelSpaceBoundary``
+    relations, as if it had none: the zones' faces come from the spaces' and elements'
+    geometry (for a file whose boundaries are missing in part or wrong). Raises :class:`~semantic_mpc.errors.IFCError` naming the file and the reason
     for a missing, non-IFC or truncated file, an unsupported schema, or a file without spaces.
     """
     path = Path(path)
     _check_base(base)
     start = time.perf_counter()
     model = _open(path)
-    converter = _Converter(model, path=path, base=base, progress=progress)
+    converter = _Converter(model, path=path, base=base, progress=progress,
+                           space_boundaries=space_boundaries)
     source, by_space = converter.run()
     seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024

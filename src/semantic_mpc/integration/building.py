@@ -12,7 +12,7 @@ __all__ = ["load_building_graph"]
 
 def load_building_graph(store: Any, *, graph: Path | None = None, ifc: Path | None = None,
                         generate: Mapping[str, str] | None = None, spec: Path | None = None,
-                        workdir: Path) -> Path | None:
+                        workdir: Path, space_boundaries: bool = True) -> Path | None:
     """Load the building into ``store``; return the IFC file used (None for a given graph).
 
     ``generate = {"case": "600", "site": "denver"}`` authors the BESTEST IFC into ``workdir``
@@ -35,5 +35,6 @@ def load_building_graph(store: Any, *, graph: Path | None = None, ifc: Path | No
         if not ifc.is_file():
             author_bestest(case=case, site=site, path=ifc)
         zone_name = bestest_case(case, site=site).zone_name
-    store.load(build_graph(ifc=ifc, spec=spec, zone_name=zone_name))
+    store.load(build_graph(ifc=ifc, spec=spec, zone_name=zone_name,
+                           space_boundaries=space_boundaries))
     return ifc

@@ -121,7 +121,7 @@ _TOP = {"name", "seed", "sensor_noise", "workers", "building", "stores", "period
         "forecasts", "controllers", "description", "overrides", "faults"}
 #: [overrides]: controller settings that replace the graph's (hours), for experiments
 _OVERRIDES = {"prediction_horizon_h", "trigger_horizon_h", "identification_horizon_h"}
-_BUILDING = {"graph", "ifc", "generate", "spec", "zone", "zones"}
+_BUILDING = {"graph", "ifc", "generate", "spec", "zone", "zones", "space_boundaries"}
 _GENERATE = {"case", "site"}
 _STORES = {"graph", "timeseries"}
 _PERIOD = {"start", "end", "dt", "override_dt", "warmup_h"}
@@ -140,6 +140,8 @@ class BuildingSource:
     generate: dict[str, str] | None = None  # {"case": "600", "site": "denver"}
     spec: Path | None = None
     zones: str | tuple[str, ...] | None = None
+    #: False: the IFC's IfcRelSpaceBoundary relations are ignored (faces from the geometry)
+    space_boundaries: bool = True
 
     @property
     def multizone(self) -> bool:
@@ -408,8 +410,14 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     elif graph is None:
         raise ctx.err("building.spec", "missing key: an IFC (given or generated) needs the "
                                        "HVAC/points/forecasts/controller spec")
+    sb = b.get("space_boundaries", True)
+    if not isinstance(sb, bool):
+        raise ctx.err("building.space_boundaries", f"expected true (use the IFC's space "
+                                                   f"boundaries) or false, got {sb!r}")
+    if not sb and ifc is None:
+        raise ctx.err("building.space_boundaries", "applies to a given 'ifc' only")
     building = BuildingSource(zone=zone, zones=zones, graph=graph, ifc=ifc, generate=generate,
-                              spec=spec)
+                              spec=spec, space_boundaries=sb)
 
     s = ctx.table(data.get("stores", {}), "stores", _STORES)
     stores = StoresConfig(graph=ctx.string(s, "graph", "stores", "oxigraph:{out}/graph"),

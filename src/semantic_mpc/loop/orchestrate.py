@@ -98,7 +98,7 @@ def prepare_setups(exp: Experiment, out: Path) -> dict[tuple[str, str | None], A
     b = exp.building
     with open_graph_store(url) as store:
         load_building_graph(store, graph=b.graph, ifc=b.ifc, generate=b.generate, spec=b.spec,
-                            workdir=out)
+                            workdir=out, space_boundaries=b.space_boundaries)
         if exp.building.multizone:
             return _building_setups(exp, store)
         return _setups(exp, store)

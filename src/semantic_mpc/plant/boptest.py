@@ -278,7 +278,8 @@ def boptest_plant(options: Any, *, start: pd.Timestamp, end: pd.Timestamp, dt: f
                 tempfile.TemporaryDirectory(prefix="smpc-boptest-") as tmp:
             load_building_graph(store, graph=building.graph, ifc=building.ifc,
                                 generate=building.generate, spec=building.spec,
-                                workdir=Path(tmp))
+                                workdir=Path(tmp),
+                                space_boundaries=getattr(building, "space_boundaries", True))
             points = boptest_points(store, testcase=options["testcase"])
     else:
         with open_graph_store(str(graph)) as store:

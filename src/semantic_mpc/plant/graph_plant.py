@@ -199,9 +199,11 @@ class GraphEnergyPlusZonesPlant(EnergyPlusRun, MultiZonePlant):
 
 def model_from_sources(*, weather: Path, ifc: Path | None = None, spec: Path | None = None,
                        graph: Path | None = None, internal_gains: float = 0.0,
-                       site_from: str = "weather") -> MultiZoneBuilding:
+                       site_from: str = "weather",
+                       space_boundaries: bool = True) -> MultiZoneBuilding:
     """Build the graph (IFC + spec, or a Turtle file) and read the multi-zone model at the
-    weather file's site, checked against the graph's IfcSite (error naming both)."""
+    weather file's site, checked against the graph's IfcSite (error naming both);
+    ``space_boundaries=False`` ignores the IFC's space boundaries (the geometry path)."""
     from semantic_mpc.bim.build import build_graph
     from semantic_mpc.buildings.sites import check_site, epw_site
     from semantic_mpc.graph.store import open_graph_store
@@ -213,7 +215,7 @@ def model_from_sources(*, weather: Path, ifc: Path | None = None, spec: Path | N
 
         g = parse_rdf(Path(graph))
     else:
-        g = build_graph(ifc=ifc, spec=spec)
+        g = build_graph(ifc=ifc, spec=spec, space_boundaries=space_boundaries)
     store = open_graph_store("oxigraph::memory:")
     try:
         store.load(g)

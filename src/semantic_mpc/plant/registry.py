@@ -314,7 +314,7 @@ def _rc(options: Mapping[str, Any], *, start: pd.Timestamp, end: pd.Timestamp, d
 
 
 _GRAPH_KEYS = {"weather", "ifc", "spec", "graph", "zone", "other_zones", "other_setpoints",
-               "internal_gains", "gains_w", "furniture_capacity"}
+               "internal_gains", "gains_w", "furniture_capacity", "space_boundaries"}
 
 
 def _parse_energyplus_graph(table: Mapping[str, Any], reader: OptionReader) -> dict[str, Any]:
@@ -359,12 +359,18 @@ def _parse_energyplus_graph(table: Mapping[str, Any], reader: OptionReader) -> d
         raise reader.err("plant.furniture_capacity", f"expected a non-negative capacity in "
                                                      f"J/(m3 K) of zone volume, got {f!r}")
     out["furniture_capacity"] = float(f)
+    sb = table.get("space_boundaries")  # None: as the experiment's [building]
+    if sb is not None and not isinstance(sb, bool):
+        raise reader.err("plant.space_boundaries", f"expected true (use the IFC's space "
+                                                   f"boundaries) or false, got {sb!r}")
+    out["space_boundaries"] = sb
     return out
 
 
-def _graph_model(options: Mapping[str, Any]) -> Any:
+def _graph_model(options: Mapping[str, Any], context: PlantContext | None = None) -> Any:
     """The plant's :class:`MultiZoneBuilding` from its own IFC/graph (ConfigError on bad
-    sources, naming the problem)."""
+    sources, naming the problem); its space boundaries are used or ignored as the plant's
+    ``space_boundaries`` says, else as the experiment's building (``context.building``)."""
     import dataclasses
 
     from semantic_mpc.errors import ValidationError
@@ -373,11 +379,19 @@ def _graph_model(options: Mapping[str, Any]) -> Any:
     try:
         model = model_from_sources(weather=options["weather"], ifc=options.get("ifc"),
                                    spec=options.get("spec"), graph=options.get("graph"),
-                                   internal_gains=options.get("gains_w", 0.0))
+                                   internal_gains=options.get("gains_w", 0.0),
+                                   space_boundaries=_space_boundaries(options, context))
     except ValidationError as exc:
         raise ConfigError(f"plant: {exc}") from None
     return dataclasses.replace(model,
                                furniture_capacity=options.get("furniture_capacity", 0.0))
+
+
+def _space_boundaries(options: Mapping[str, Any], context: PlantContext | None) -> bool:
+    sb = options.get("space_boundaries")
+    if sb is None:
+        sb = getattr(getattr(context, "building", None), "space_boundaries", True)
+    return bool(sb)
 
 
 def _not_of_building(source: Any, model: Any, label: str, zone: str) -> ConfigError:
@@ -397,7 +411,7 @@ def _energyplus_graph(options: Mapping[str, Any], *, start: pd.Timestamp, end: p
     from semantic_mpc.plant.graph_plant import GraphEnergyPlusPlant
 
     source = options.get("ifc") or options.get("graph")
-    model = _graph_model(options)
+    model = _graph_model(options, context)
     setup = context.setup
     wanted = options.get("zone")
     if setup is not None:
@@ -434,7 +448,7 @@ def _energyplus_graph_zones(options: Mapping[str, Any], *, zones: Sequence[str],
     from semantic_mpc.plant.graph_plant import GraphEnergyPlusZonesPlant, resolve_zones
 
     source = options.get("ifc") or options.get("graph")
-    model = _graph_model(options)
+    model = _graph_model(options, context)
     setups = getattr(context.setup, "zones", None)
     if setups:
         for i, zs in enumerate(setups):
