@@ -27,8 +27,18 @@ Output folder::
 Resumable as the single-zone loop: the zones' traces are checkpointed first and the
 building's checkpoint last, so the building's step is the one every zone holds; a re-run
 replays the store's commands of every zone through the (deterministic) plant and continues.
-Not supported here (a ConfigError says so): injected sensor faults, the stale-read fallback,
-set-point command mode, and controllers that need the plant's own model (``mpc-oracle``).
+Injected sensor faults (``[[faults]]``, :mod:`semantic_mpc.loop.faults`) work per zone: each
+zone has its own injector with the faults that name it (``zone = "2"``) and those that name no
+zone, applied to that zone's reading before the store and the controller see it, as in the
+single-zone loop (``nan``: the controller gets NaN; ``gap``: nothing stored, the controller gets
+NaN; ``stuck``, ``spike``, ``offset``); a ``solver`` fault gives every zone's horizon a NaN
+price, so the building's one LP refuses the forecast and every zone falls back along its own
+chain (the last plan, then its rule-based fallback). Each zone's trace and KPIs count its own
+``sensor_fault_steps`` and ``fallback_steps``; the building's ``solver_failures`` count the
+steps whose LP failed. The faults are in the checkpoint's configuration (a resume with other
+faults is refused) and the ``stuck`` readings in its state.
+Not supported here (a ConfigError says so): the stale-read fallback, set-point command mode,
+and controllers that need the plant's own model (``mpc-oracle``).
 """
 
 from __future__ import annotations
@@ -56,6 +66,7 @@ from semantic_mpc.loop.checkpoint import (
 from semantic_mpc.loop.closed_loop import ProgressCallback, RunResult
 from semantic_mpc.loop.disturbances import Disturbances, run_disturbances
 from semantic_mpc.loop.experiment import ControllerConfig, PlantConfig
+from semantic_mpc.loop.faults import FaultInjector, fault_meta, faults_by_zone
 from semantic_mpc.loop.kpi import KPIs, building_kpis, compute_kpis
 from semantic_mpc.loop.steptrace import (
     ZoneActuators,
@@ -192,7 +203,9 @@ def run_building_loop(
         checkpoint_every, flush_every, warmup, progress, max_steps, store_outage_limit: as for
             :func:`~semantic_mpc.loop.closed_loop.run_closed_loop`.
         source: the experiment's building source, passed on to the plant factory.
-        faults: must be empty (sensor faults are not injected in the building loop).
+        faults: injected sensor faults (:mod:`semantic_mpc.loop.faults`): those with a
+            ``zone`` in that zone only (ConfigError when it names none of the building's
+            zones), the others in every zone; a ``solver`` fault names no zone.
 
     Returns:
         the :class:`RunResult`: ``kpis`` the building totals
@@ -208,9 +221,6 @@ def run_building_loop(
     out.mkdir(parents=True, exist_ok=True)
     name = controller.name
     _check_controller(controller)
-    if faults:
-        raise ConfigError(f"controller {name!r}: injected sensor faults are not supported by "
-                          "the building loop; leave [faults] out of a multi-zone experiment")
     opts = controller.options
     if opts is not None and hasattr(opts, "apply"):
         building = dataclasses.replace(building,
@@ -218,6 +228,12 @@ def run_building_loop(
     zones = building.zones
     labels = list(building.labels)
     nz = len(zones)
+    for i, f in enumerate(faults):
+        if f.kind == "solver" and f.zone is not None:
+            raise ConfigError(f"faults[{i}].zone: a 'solver' fault fails the building's one LP "
+                              f"for every zone; leave zone out (got {f.zone!r})")
+    zone_faults = faults_by_zone(tuple(faults), [(lab, z.zone) for lab, z in
+                                                 zip(labels, zones, strict=True)])
     dt = zones[0].dt
     n_c = zones[0].n_c
     n = int(round((end - start).total_seconds() / dt))
@@ -258,6 +274,10 @@ def run_building_loop(
             "start": start.isoformat(), "end": end.isoformat(), "dt": dt, "seed": seed,
             "sensor_noise": sensor_noise, "building": building.building, "zones": labels,
             "zone_iris": [z.zone for z in zones], "warmup": warmup}
+    faults = tuple(faults)
+    if faults:  # only then: earlier checkpoints without faults stay valid
+        meta["faults"] = fault_meta(faults)
+    injectors = [FaultInjector(fz, times) for fz in zone_faults]
     dirs = [out / "zones" / zone_dirname(i, lab) for i, lab in enumerate(labels)]
     zmeta = [{**meta, "zone": z.zone, "label": lab} for z, lab in zip(zones, labels,
                                                                         strict=True)]
@@ -287,8 +307,14 @@ def run_building_loop(
                                 f"{io.temp_id}; cannot resume")
             io.skip_before = times[k_store]
         ctrl.restore(state["agent"])
+        for inj, st in zip(injectors, state["agent"].get("faults", ()), strict=False):
+            inj.restore(st)
         wall0 = float(state.get("wall_s", 0.0))
         log.info("%s: resuming after step %d of %d", name, k0, n)
+
+    def agent_state(snap: dict[str, Any]) -> dict[str, Any]:
+        """The controller's state, with the injectors' (``stuck`` readings) when faulted."""
+        return {**snap, "faults": [inj.state() for inj in injectors]} if faults else snap
 
     def kpis_of(k: int, wall: float) -> tuple[dict[str, KPIs], KPIs]:
         zk = {lab: compute_kpis(trace_frame(tr, times, k), dt=dt, floor_area=a, n_c=n_c,
@@ -363,13 +389,22 @@ def run_building_loop(
             for k in range(k0, stop):
                 t_k = times[k]
                 t_meas = t_true + noise[:, k]
+                if faults:  # each zone's reading after its faults (None: a gap, NaN to the MPC)
+                    for zi, inj in enumerate(injectors):
+                        r = inj.apply(k, float(t_meas[zi]))
+                        t_meas[zi] = math.nan if r is None else r
                 for zi, (io, d) in enumerate(zip(ios, dists, strict=True)):
-                    if math.isfinite(t_meas[zi]):
+                    if math.isfinite(t_meas[zi]):  # a gap or NaN is not stored
                         io.record_state(k, float(t_meas[zi]))
                     io.add(io.heat_id, t_k, d.extra["band_lower"][k])
                     io.add(io.cool_id, t_k, d.extra["band_upper"][k])
                 c0 = _time.perf_counter()
                 horizons = [d.horizon(k, n_c) for d in dists] if wants_horizon else None
+                if horizons is not None and faults and any(inj.solver_down(k)
+                                                           for inj in injectors):
+                    # the LP is handed a forecast it must refuse: every zone's solve fails
+                    horizons = [dataclasses.replace(h, price=np.full(n_c, np.nan))
+                                for h in horizons]
                 bdec = ctrl.step(k=k, time=t_k, t_zones=t_meas.copy(), horizons=horizons,
                                  nows=[d.now(k) for d in dists], histories=ios)
                 c1 = _time.perf_counter()
@@ -415,8 +450,8 @@ def run_building_loop(
                             save_checkpoint(dirs[zi], k=k + 1, trace=traces[zi], state=None,
                                             meta=zmeta[zi], wall=wall)
                         snap = ctrl.state()
-                        save_checkpoint(out, k=k + 1, trace=btrace, state=snap, meta=meta,
-                                        wall=wall)
+                        save_checkpoint(out, k=k + 1, trace=btrace, state=agent_state(snap),
+                                        meta=meta, wall=wall)
                         ctrl.restore(json.loads(json.dumps(snap)))  # as a resumed run will
                 if progress is not None and ((k + 1) % 96 == 0 or k + 1 == stop):
                     progress(name, k + 1, n)
@@ -428,8 +463,8 @@ def run_building_loop(
                 for zi in range(nz):
                     save_checkpoint(dirs[zi], k=k, trace=traces[zi], state=None,
                                     meta=zmeta[zi], wall=wall)
-                save_checkpoint(out, k=k, trace=btrace, state=ctrl.state(), meta=meta,
-                                wall=wall)
+                save_checkpoint(out, k=k, trace=btrace, state=agent_state(ctrl.state()),
+                                meta=meta, wall=wall)
     except (StoreOutage, PlantError) as exc:
         last = checkpoint_step(out)
         status = "stopped"
@@ -468,7 +503,9 @@ def run_building_loop(
         status, message = "partial", f"{name}: stopped after {k} of {n} steps (resumable)"
     said = [f"{v} {key}" for key, v in {"solver failures": total.solver_failures,
                                         "fallback steps": total.fallback_steps,
-                                        "SI failures": total.si_failures}.items() if v]
+                                        "SI failures": total.si_failures,
+                                        "sensor-fault steps": total.sensor_fault_steps
+                                        }.items() if v]
     if said:
         message += "; " + ", ".join(said)
     return RunResult(status=status, success=status not in ("failed", "stopped"),

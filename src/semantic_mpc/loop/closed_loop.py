@@ -41,6 +41,7 @@ from semantic_mpc.loop.checkpoint import (
 )
 from semantic_mpc.loop.disturbances import run_disturbances
 from semantic_mpc.loop.experiment import ControllerConfig, PlantConfig
+from semantic_mpc.loop.faults import FaultInjector, fault_meta, faults_by_zone
 from semantic_mpc.loop.kpi import KPIs, compute_kpis
 from semantic_mpc.loop.stale_fallback import StaleReadFallback, plant_fallback, plant_stale_s
 from semantic_mpc.loop.steptrace import ZoneActuators, record_step
@@ -203,7 +204,8 @@ def run_closed_loop(
         progress: ``f(controller, steps_done, steps_total)``, called every few steps.
         max_steps: stop after this many steps in this call (for tests of resumption).
         building: the experiment's building source, passed on to the plant factory.
-        faults: injected sensor faults (:mod:`semantic_mpc.loop.faults`).
+        faults: injected sensor faults (:mod:`semantic_mpc.loop.faults`); one that names a
+            ``zone`` other than this run's is a ConfigError.
         store_outage_limit: seconds the time-series store may stay unreachable (points are
             buffered meanwhile) before the run stops with its last consistent checkpoint.
 
@@ -217,6 +219,9 @@ def run_closed_loop(
     opts = controller.options
     if opts is not None and hasattr(opts, "apply"):
         setup = opts.apply(setup)
+    if any(getattr(f, "zone", None) is not None for f in faults):  # must name this zone
+        label = getattr(building, "zone", None) or setup.zone
+        faults_by_zone(faults, [(str(label), setup.zone)])
     dt = setup.dt
     n = int(round((end - start).total_seconds() / dt))
     times = pd.date_range(start, periods=n + 1, freq=pd.Timedelta(seconds=dt))
@@ -241,10 +246,7 @@ def run_closed_loop(
     meta = {"controller": name, "kind": controller.kind, "options": controller.options_dict(),
             "start": start.isoformat(), "end": end.isoformat(), "dt": dt, "seed": seed,
             "sensor_noise": sensor_noise, "zone": setup.zone, "warmup": warmup,
-            "faults": [[f.kind, f.start.isoformat(), None if f.end is None else f.end.isoformat(),
-                        f.value] for f in faults]}
-    from semantic_mpc.loop.faults import FaultInjector
-
+            "faults": fault_meta(faults)}
     injector = FaultInjector(tuple(faults), times)
 
     # -- resume ------------------------------------------------------------------------------

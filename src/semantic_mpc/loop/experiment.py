@@ -476,9 +476,12 @@ def parse_experiment(data: dict[str, Any], *, source: str = "<experiment>",
     from semantic_mpc.loop.faults import parse_faults
 
     faults = parse_faults(data.get("faults"), source=source)
-    if faults and building.multizone:
-        raise ctx.err("faults", "injected sensor faults are a single-zone feature; leave them "
-                                "out of a building experiment ([building] zones)")
+    if building.multizone:  # which zones they name is checked when the graph is built
+        for i, fs in enumerate(faults):
+            if fs.kind == "solver" and fs.zone is not None:
+                raise ctx.err(f"faults[{i}].zone", "a 'solver' fault fails the building's one "
+                                                   f"LP for every zone; leave zone out (got "
+                                                   f"{fs.zone!r})")
     return Experiment(name=name, building=building, stores=stores, period=period,
                       periods=periods, plant=plant,
                       controllers=controllers, forecasts=forecasts, overrides=overrides,

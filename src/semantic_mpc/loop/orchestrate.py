@@ -171,6 +171,23 @@ def _building_setups(exp: Experiment, store: Any) -> dict[tuple[str, str | None]
     return setups
 
 
+def check_fault_zones(exp: Experiment, setups: dict[tuple[str, str | None], Any]) -> None:
+    """A ``[[faults]]`` ``zone`` must name the run's zone (single-zone) or one of the
+    building's zones: ConfigError naming the experiment file, the fault and the zones there
+    are (at run start: the zones are known once the graph is built)."""
+    if not exp.faults or not any(f.zone is not None for f in exp.faults):
+        return
+    from semantic_mpc.loop.faults import faults_by_zone
+
+    where = f"{exp.path or 'experiment'}: faults"
+    for s in setups.values():
+        if isinstance(s, ControllerSetup):
+            zones = [(exp.building.zone or s.zone, s.zone)]
+        else:
+            zones = [(lab, z.zone) for lab, z in zip(s.labels, s.zones, strict=True)]
+        faults_by_zone(exp.faults, zones, where=where)
+
+
 def _setup_for(c: ControllerConfig, setups: dict[tuple[str, str | None], Any]) -> Any:
     s = setups[setup_key(c)]
     if not isinstance(s, ControllerSetup):  # a BuildingSetup: the loop applies the options
@@ -306,6 +323,7 @@ def run_experiment(
         if missing:
             raise ConfigError(f"controller {missing[0]!r} is not in the experiment")
     setups = prepare_setups(dataclasses.replace(exp, controllers=tuple(chosen)), out)
+    check_fault_zones(exp, setups)
     ts_url = (timeseries or exp.stores.resolve(out).timeseries)
     if data_dir is None and exp.path is not None:
         data_dir = exp.path.parent
