@@ -216,8 +216,13 @@ def test_building_loop_resumes_bit_identical(shared: Path, tmp_path: Path) -> No
         np.testing.assert_array_equal(a["t_zone"].to_numpy(), b["t_zone"].to_numpy())
         np.testing.assert_array_equal(a["p_el"].to_numpy(), b["p_el"].to_numpy())
     assert again.kpis.cost_eur == full.kpis.cost_eur
-    with pytest.raises(ConfigError, match=r"injected sensor faults are not supported"):
-        run(tmp_path / "c", faults=(object(),))
+    from semantic_mpc.errors import LoopError
+    from semantic_mpc.loop.faults import parse_faults
+
+    faults = parse_faults([{"kind": "nan", "start": "2018-01-08T06:00:00Z", "zone": "2"}],
+                          source="t.toml")
+    with pytest.raises(LoopError, match="another configuration"):  # faults are in the meta
+        run(tmp_path / "b", faults=faults)
 
 
 @pytest.mark.energyplus
@@ -244,11 +249,3 @@ def test_rbc_tuned_searches_one_margin_pair_for_the_building(shared: Path,
     assert chosen[0]["cost"] == pytest.approx(sum(k.cost_eur for k in run.zones.values()))
     meta = json.loads((run.run_dir / "checkpoint.json").read_text(encoding="utf-8"))["meta"]
     assert meta["options"]["config"]["band_margin_lower"] == t["margin_lower"]
-
-
-def test_faults_are_refused_in_a_building_experiment() -> None:
-    doc = _doc(zones="all")
-    doc["faults"] = [{"kind": "nan", "start": "2018-01-08T10:00:00Z", "duration_h": 1.0}]
-    with pytest.raises(ConfigError, match=r"x\.toml: faults: injected sensor faults are a "
-                                          r"single-zone feature"):
-        parse_experiment(doc, source="x.toml")

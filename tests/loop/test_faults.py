@@ -119,3 +119,23 @@ def test_worker_processes_log_lines_reach_the_parent(shared_data: Path, tmp_path
     relayed = [r for r in caplog.records if r.name == "semantic_mpc.control.sensor"
                and "LR101.TR21" in r.getMessage() and "missing" in r.getMessage()]
     assert len(relayed) >= 2  # one from each controller's worker process
+
+
+def test_single_zone_fault_may_name_its_zone_and_no_other(loop_setup: ControllerSetup,
+                                                          tmp_path: Path):
+    """A fault naming the run's zone (IRI or its last segment) is the fault without ``zone``,
+    step for step; one naming another zone is refused before the run, naming both."""
+    c = ctrl("mpc-1r1c", solar_input="ghi")
+    spec = {"kind": "nan", "start": "2018-07-02T06:00:00Z", "duration_h": 0.5}
+    local = loop_setup.zone.rsplit("#", 1)[-1].rsplit("/", 1)[-1]
+    a = run(loop_setup, c, tmp_path / "a", "duckdb::memory:", days=0.5, faults=_faults(spec))
+    b = run(loop_setup, c, tmp_path / "b", "duckdb::memory:", days=0.5,
+            faults=_faults({**spec, "zone": local}))
+    assert a.success and b.success and a.kpis.sensor_fault_steps == 6
+    ta, tb = load_trace(tmp_path / "a"), load_trace(tmp_path / "b")
+    np.testing.assert_array_equal(ta["t_zone"].to_numpy(), tb["t_zone"].to_numpy())
+    np.testing.assert_array_equal(ta["p_el"].to_numpy(), tb["p_el"].to_numpy())
+    with pytest.raises(ConfigError, match=rf"faults\[0\]\.zone: 'Kueche' is not the run's zone "
+                                          rf".*\({loop_setup.zone}\)"):
+        run(loop_setup, c, tmp_path / "c", "duckdb::memory:", days=0.5,
+            faults=_faults({**spec, "zone": "Kueche"}))
