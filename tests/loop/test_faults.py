@@ -139,3 +139,27 @@ def test_single_zone_fault_may_name_its_zone_and_no_other(loop_setup: Controller
                                           rf".*\({loop_setup.zone}\)"):
         run(loop_setup, c, tmp_path / "c", "duckdb::memory:", days=0.5,
             faults=_faults({**spec, "zone": "Kueche"}))
+
+
+def test_a_run_resumed_inside_a_stuck_fault_holds_the_faults_reading(
+        loop_setup: ControllerSetup, tmp_path: Path):
+    """The checkpoint keeps the reading a ``stuck`` fault holds: a run stopped and resumed in
+    the middle of the fault repeats the reading from the fault's start, as the uninterrupted
+    run does, not the reading at the resume."""
+    c = ctrl("rbc-setback")
+    faults = _faults({"kind": "stuck", "start": "2018-07-02T09:00:00Z", "duration_h": 3.0})
+    full = run(loop_setup, c, tmp_path / "a", f"duckdb:{tmp_path / 'a.duckdb'}", days=0.6,
+               faults=faults)
+    part = run(loop_setup, c, tmp_path / "b", f"duckdb:{tmp_path / 'b.duckdb'}", days=0.6,
+               faults=faults, max_steps=120)  # 10:00, inside the fault
+    assert part.status == "partial" and part.steps == 120
+    again = run(loop_setup, c, tmp_path / "b", f"duckdb:{tmp_path / 'b.duckdb'}", days=0.6,
+                faults=faults)
+    assert again.success and again.resumed_from == 120
+    a, b = load_trace(tmp_path / "a"), load_trace(tmp_path / "b")
+    np.testing.assert_array_equal(a["t_zone"].to_numpy(), b["t_zone"].to_numpy())
+    np.testing.assert_array_equal(a["p_el"].to_numpy(), b["p_el"].to_numpy())
+    clean = run(loop_setup, c, tmp_path / "c", "duckdb::memory:", days=0.6)
+    assert clean.success  # the fault changes the run: the held reading matters
+    assert not np.array_equal(a["p_el"].to_numpy(), load_trace(tmp_path / "c")["p_el"].to_numpy())
+    assert full.kpis.cost_eur == again.kpis.cost_eur

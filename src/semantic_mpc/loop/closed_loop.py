@@ -249,6 +249,11 @@ def run_closed_loop(
             "faults": fault_meta(faults)}
     injector = FaultInjector(tuple(faults), times)
 
+    def saved(snap: dict[str, Any]) -> dict[str, Any]:
+        """The controller's state, with the readings the ``stuck`` faults hold (a resume
+        inside a stuck fault repeats the reading from the fault's start, not its own)."""
+        return {**snap, "fault_injector": injector.state()} if faults else snap
+
     # -- resume ------------------------------------------------------------------------------
     trace = empty_trace(n)
     k0 = 0
@@ -262,7 +267,11 @@ def run_closed_loop(
                             f"{timeseries} holds only {k_store} steps; cannot resume")
         # steps k0 .. k_store-1 are recomputed (deterministic) but not written again
         io.skip_before = times[k_store]
-        ctrl.restore(state["agent"])
+        agent = dict(state["agent"])
+        held = agent.pop("fault_injector", None)  # the readings 'stuck' faults hold
+        ctrl.restore(agent)
+        if held is not None:
+            injector.restore(held)
         wall0 = float(state.get("wall_s", 0.0))
         log.info("%s: resuming after step %d of %d", name, k0, n)
     if k0 == n:  # complete: only recompute the KPIs (wall time of the original run)
@@ -387,7 +396,7 @@ def run_closed_loop(
                     # replays the plant from the store's commands)
                     rss.append([k + 1, _rss_mb()])
                     snap = ctrl.state()
-                    save_checkpoint(out, k=k + 1, trace=trace, state=snap, meta=meta,
+                    save_checkpoint(out, k=k + 1, trace=trace, state=saved(snap), meta=meta,
                                     wall=wall0 + _time.perf_counter() - t_wall)
                     # a checkpoint is a restart point: continue from the saved state, as a
                     # resumed run will (bit-identical continuation, docs/control.md)
@@ -397,7 +406,7 @@ def run_closed_loop(
             k = stop
             io.flush(final=True)
             if k < n:
-                save_checkpoint(out, k=k, trace=trace, state=ctrl.state(), meta=meta,
+                save_checkpoint(out, k=k, trace=trace, state=saved(ctrl.state()), meta=meta,
                                 wall=wall0 + _time.perf_counter() - t_wall)
     except (StoreOutage, PlantError) as exc:  # the run can continue later: say how
         last = _checkpoint_step(out)
