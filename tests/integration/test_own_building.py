@@ -169,8 +169,8 @@ def test_spec_element_pattern_must_match(fzk: Graph) -> None:
 
 
 @pytest.mark.parametrize(("name", "kind", "zone"), [
-    ("fzk-haus.toml", "energyplus-graph", None),  # every heated room, winter and summer
-    ("fzk-haus-sb55.toml", "energyplus-graph", None),
+    ("fzk-haus.toml", "energyplus-graph", None),  # SB55: every heated space, both seasons
+    ("fzk-haus-plain.toml", "energyplus-graph", None),  # the plain file's rooms
     ("fzk-haus-geometry.toml", "energyplus-graph", None),  # its boundaries ignored
     ("bestest600-chicago.toml", "energyplus", "BESTEST_case600"),
 ])

@@ -101,14 +101,14 @@ def test_building_totals_are_the_sums_of_the_zones() -> None:
 
 
 def _sb55(shared: Path, **changes: Any) -> Any:
-    data = tomllib.loads((EXAMPLES / "fzk-haus-sb55.toml").read_text(encoding="utf-8"))
+    data = tomllib.loads((EXAMPLES / "fzk-haus.toml").read_text(encoding="utf-8"))
     for key, value in changes.items():
         table, _, sub = key.partition(".")
         if sub:
             data[table][sub] = value
         else:
             data[table] = value
-    return parse_experiment(data, source="fzk-haus-sb55.toml", base=EXAMPLES, shared=shared)
+    return parse_experiment(data, source="fzk-haus.toml", base=EXAMPLES, shared=shared)
 
 
 def test_unknown_zone_is_named(shared: Path, tmp_path: Path) -> None:
@@ -124,7 +124,7 @@ def test_examples_select_every_heated_zone(shared: Path, tmp_path: Path) -> None
     from semantic_mpc.control.building import BuildingSetup
     from semantic_mpc.loop.orchestrate import prepare_setups
 
-    exp = load_experiment(EXAMPLES / "fzk-haus-sb55.toml", shared=shared)
+    exp = load_experiment(EXAMPLES / "fzk-haus.toml", shared=shared)
     setups = prepare_setups(exp, tmp_path)
     b = next(iter(setups.values()))
     assert isinstance(b, BuildingSetup)
