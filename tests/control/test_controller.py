@@ -368,6 +368,15 @@ def test_offset_free_two_state_controller_estimates_an_unmodelled_gain():
     e_plain, e_free = run(plain), run(free)
     assert abs(e_free.mean()) < 0.3 * abs(e_plain.mean())
     assert free.kf.x[2] > 0  # the disturbance it found heats the air
+    # a fading disturbance (3 h): the same state, carried exp(-dt/3 h) per step
+    fade = MPCController(setup, options=MPCControllerOptions(
+        si_mode="never", offset_free=True, disturbance_decay_h=3.0))
+    assert fade.mpc.model.a[2, 2] == pytest.approx(np.exp(-setup.dt / 10800.0))
+    assert free.mpc.model.a[2, 2] == 1.0
+    with pytest.raises(ValidationError, match="decay"):
+        from semantic_mpc.control.statespace import with_disturbance
+
+        with_disturbance(free.mpc.model, decay=1.5)
 
 
 def test_observe_carries_the_filter_over_steps_decided_elsewhere():

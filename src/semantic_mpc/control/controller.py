@@ -330,7 +330,11 @@ class MPCController:
 
     def _model2(self, model: LinearModel) -> LinearModel:
         """The two-state model, with the filter's disturbance state when offset-free."""
-        return with_disturbance(model) if self.options.offset_free else model
+        if not self.options.offset_free:
+            return model
+        tau = self.options.disturbance_decay_h
+        decay = 1.0 if tau is None else math.exp(-self.setup.dt / (float(tau) * 3600.0))
+        return with_disturbance(model, decay=decay)
 
     def _set_theta2(self, theta2: Any) -> None:
         """Put θ2 in force: the MPC's and the filter's model."""

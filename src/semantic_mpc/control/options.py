@@ -59,6 +59,9 @@ class MPCControllerOptions:
         None = the graph's (``ControllerSetup.model``).
     offset_free: the two-state model's filter also estimates a disturbance on the air (K per
         step, a random walk) that the MPC carries over its horizon (offset-free MPC).
+    disturbance_decay_h: with offset_free, the disturbance fades with this time constant [h]
+        over the horizon (an AR(1), ``exp(-dt/tau)`` per step) instead of being carried whole;
+        None = carried whole (integrating).
     si_start_h: hours of data before the first identification may run (capped at the
         identification horizon N_s, which is the default: the paper's).
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
@@ -86,6 +89,7 @@ class MPCControllerOptions:
     si_start_h: float | None = None
     model: str | None = None
     offset_free: bool = False
+    disturbance_decay_h: float | None = None
     forecast_mode: str = "perfect"
     forecast_seed: int | None = None
     command_mode: str = "power"
@@ -162,7 +166,7 @@ _MPC_CHOICES: dict[str, tuple[str, ...]] = {
 _MPC_NUMBERS = {"threshold": True, "margin": False, "period_h": True, "back_off_lower": False,
                 "back_off_upper": False, "penalty_lower": False, "penalty_upper": False,
                 "fallback_plan_h": False, "move_penalty": False,
-                "si_start_h": True}  # name -> strictly positive
+                "si_start_h": True, "disturbance_decay_h": True}  # name -> strictly positive
 _RBC_FIELDS = {f.name: f for f in dataclasses.fields(RBCConfig)}
 
 

@@ -16,6 +16,7 @@ the paper's LP.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,9 +101,11 @@ def rc1_model(theta: ThetaLike, dt: float, m: int) -> LinearModel:
                        e=np.array([[d.b / th[0], d.b, d.b * th[2]]]), names=("t_zone",))
 
 
-def with_disturbance(model: LinearModel) -> LinearModel:
+def with_disturbance(model: LinearModel, *, decay: float = 1.0) -> LinearModel:
     """``model`` with an integrating disturbance state ``d`` [K per step] on its first state
-    (the zone air): ``x[i+1] = a x[i] + b q[i] + w[i] + d[i] e_0``, ``d[i+1] = d[i]``.
+    (the zone air): ``x[i+1] = a x[i] + b q[i] + w[i] + d[i] e_0``, ``d[i+1] = decay d[i]``
+    (``decay`` 1: integrating, offset-free; below 1: a disturbance that fades over the
+    horizon, an AR(1) whose estimate the prediction carries less far ahead).
 
     A filter that estimates ``d`` from the measurements makes the MPC offset-free: a persistent
     model error (a heat input the model does not know, a wrong gain) is estimated and carried
@@ -111,8 +114,10 @@ def with_disturbance(model: LinearModel) -> LinearModel:
     nx, m = model.nx, model.m
     a = np.zeros((nx + 1, nx + 1))
     a[:nx, :nx] = model.a
+    if not (math.isfinite(decay) and 0.0 <= decay <= 1.0):
+        raise ValidationError(f"decay: expected a factor per step in [0, 1], got {decay!r}")
     a[0, nx] = 1.0
-    a[nx, nx] = 1.0
+    a[nx, nx] = float(decay)
     b = np.vstack([model.b, np.zeros((1, m))])
     c = np.hstack([model.c, np.zeros((model.ny, 1))])
     e = None if model.e is None else np.vstack([model.e, np.zeros((1, 3))])
