@@ -173,6 +173,7 @@ def test_spec_element_pattern_must_match(fzk: Graph) -> None:
     ("fzk-haus-plain.toml", "energyplus-graph", None),  # the plain file's rooms
     ("fzk-haus-geometry.toml", "energyplus-graph", None),  # its boundaries ignored
     ("bestest600-chicago.toml", "energyplus", "BESTEST_case600"),
+    ("fzk-room.toml", "energyplus-graph", "Wohnen"),  # one room, the single-zone loop
 ])
 def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: str | None
                                      ) -> None:
@@ -189,9 +190,14 @@ def test_own_building_examples_parse(shared: Path, name: str, kind: str, zone: s
         assert exp.periods["winter"].start.month == 1 and exp.periods["summer"].start.month == 7
     else:
         assert exp.building.zone == zone
+        if zone == "Wohnen":  # two weeks: the 1R1C is identified after N_s = 7 days
+            assert exp.period.steps == 14 * 288
+            assert {c.name for c in exp.controllers} >= {"mpc", "rbc-tuned",
+                                                         "mpc-1r1c-every-step"}
     assert exp.building.space_boundaries is (name != "fzk-haus-geometry.toml")
     if kind == "energyplus-graph":
         assert exp.plant.options["ifc"].is_file()
         assert exp.plant.options["other_zones"] == "ideal"
+        assert exp.plant.options["furniture_capacity"] == 12600.0  # furnished, as the model
     else:  # the generated box stands at the site of Chicago's weather file: no site table
         assert Path(exp.plant.options["site"]).name.startswith("USA_IL_Chicago-OHare")
