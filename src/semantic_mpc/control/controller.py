@@ -57,6 +57,7 @@ from semantic_mpc.control.rc_model import discretise
 from semantic_mpc.control.sensor import SensorGuard, SensorRules
 from semantic_mpc.control.setup import ControllerSetup, Theta
 from semantic_mpc.control.statespace import LinearModel, with_disturbance
+from semantic_mpc.control.warmup import WarmupMargin
 from semantic_mpc.errors import ConfigError, ValidationError
 
 __all__ = [
@@ -254,6 +255,7 @@ class MPCController:
         o = self.options
         self.two_state = setup.model == "2state"
         self.kf: Any = None
+        self.warmup: WarmupMargin | None = WarmupMargin() if o.warmup_learning else None
         self.theta2: np.ndarray | None = None
         if self.two_state:
             from semantic_mpc.control.kalman import MassKalmanFilter
@@ -451,11 +453,15 @@ class MPCController:
             return out
         t_zone = good
         why = ""
+        t_lower = horizon.t_lower
+        if self.warmup is not None:  # the learned start-of-occupancy margin
+            self.warmup.observe(t_zone)
+            t_lower = self.warmup.lower(np.asarray(horizon.t_lower, dtype=float))
         # 3. the MPC from the measurement
         try:
             res = self.mpc.solve(t_zone0=t_zone, t_amb=horizon.t_amb, solar=horizon.solar,
                                  q_int=horizon.q_int, price=horizon.price,
-                                 t_lower=horizon.t_lower, t_upper=horizon.t_upper,
+                                 t_lower=t_lower, t_upper=horizon.t_upper,
                                  theta=None if self.kf is not None else self.theta,
                                  x0=None if self.kf is None else self.kf.x,
                                  u_prev=self._last_u if self.mpc.options.move_penalty > 0
@@ -648,7 +654,8 @@ class MPCController:
                 "theta2": None if self.theta2 is None else self.theta2.tolist(),
                 "kf": None if self.kf is None else self.kf.state(),
                 "policy": self.policy.state(), "mpc": self.mpc.state(),
-                "fallback": self.fallback.state()}
+                "fallback": self.fallback.state(),
+                **({"warmup": self.warmup.state()} if self.warmup is not None else {})}
 
     def restore(self, state: dict[str, Any]) -> None:
         """Restore a :meth:`state` (on a controller built with the same setup and options)."""
@@ -677,6 +684,8 @@ class MPCController:
         self.policy.restore(state["policy"])
         self.mpc.restore(state["mpc"])
         self.fallback.restore(state["fallback"])
+        if self.warmup is not None and "warmup" in state:
+            self.warmup.restore(state["warmup"])
         if self.theta2 is not None:
             self.theta2 = np.asarray(state["theta2"], dtype=float)
             self.kf.set_model(self.mpc.model)

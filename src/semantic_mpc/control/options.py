@@ -62,6 +62,9 @@ class MPCControllerOptions:
     disturbance_decay_h: with offset_free, the disturbance fades with this time constant [h]
         over the horizon (an AR(1), ``exp(-dt/tau)`` per step) instead of being carried whole;
         None = carried whole (integrating).
+    warmup_learning: learn a margin on the lower bound after each step-up of the band (the
+        start of occupancy) from the shortfalls measured after the past ones
+        (:class:`~semantic_mpc.control.warmup.WarmupMargin`).
     si_start_h: hours of data before the first identification may run (capped at the
         identification horizon N_s, which is the default: the paper's).
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
@@ -90,6 +93,7 @@ class MPCControllerOptions:
     model: str | None = None
     offset_free: bool = False
     disturbance_decay_h: float | None = None
+    warmup_learning: bool = False
     forecast_mode: str = "perfect"
     forecast_seed: int | None = None
     command_mode: str = "power"
@@ -218,7 +222,7 @@ def _parse_mpc(data: Mapping[str, Any], where: str) -> MPCControllerOptions:
                 raise ConfigError(f"{key}: expected a price in EUR/kWh or 'none', got {value!r}")
             else:
                 kw[opt] = float(value)
-        elif opt == "offset_free":
+        elif opt in ("offset_free", "warmup_learning"):
             if not isinstance(value, bool):
                 raise ConfigError(f"{key}: expected true or false, got {value!r}")
             kw[opt] = value
