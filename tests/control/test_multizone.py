@@ -295,6 +295,25 @@ def test_two_state_zones_in_one_lp_with_their_filters():
     assert x0.shape == (6,) and np.all(np.isfinite(x0)) and x0[1] != x0[0]
 
 
+def test_the_building_lp_fades_the_zones_disturbance_as_their_filters_do():
+    """``disturbance_decay_h`` in a building: the LP carries each zone's disturbance
+    ``exp(-dt/tau)`` per step, as the zone's filter does (not integrating)."""
+    from semantic_mpc.control.bench import THETA2_BESTEST
+
+    th2 = np.array(THETA2_BESTEST)
+    zones = tuple(_zone(f"z{i}", model="2state", theta2_0=tuple(th2),
+                        theta2_lower=tuple(th2 * 0.2), theta2_upper=tuple(th2 * 5.0),
+                        q_int_air_fraction=0.6) for i in range(2))
+    b = BuildingSetup(building="test:house2", zones=zones, labels=("a", "b"),
+                      couplings=(Coupling(a=0, b=1, h=H_AB),))
+    ctrl = BuildingMPCController(b, options=MPCControllerOptions(
+        si_mode="never", offset_free=True, disturbance_decay_h=3.0))
+    decay = np.exp(-zones[0].dt / 10800.0)
+    assert [c.mpc.model.a[2, 2] for c in ctrl.zones] == pytest.approx([decay, decay])
+    assert ctrl.mpc.model.a[2, 2] == pytest.approx(decay)
+    assert ctrl.mpc.model.a[5, 5] == pytest.approx(decay)
+
+
 def test_the_shifted_warm_start_of_a_building_lp_finds_the_same_optima():
     """``MPCOptions.shift_basis`` on the general layout (states, outputs, moves and the power
     limit per step): the same optimum as the plain warm start."""

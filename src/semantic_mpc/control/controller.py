@@ -328,13 +328,18 @@ class MPCController:
             return np.array(equivalent_1r1c(self.theta2).as_tuple(), dtype=float)
         return np.array(self.policy.theta.as_tuple(), dtype=float)
 
+    @property
+    def disturbance_decay(self) -> float:
+        """The offset-free disturbance's factor per step (1: integrating; ``exp(-dt/tau)``
+        with ``disturbance_decay_h``); the building LP carries the zone's the same way."""
+        tau = self.options.disturbance_decay_h
+        return 1.0 if tau is None else math.exp(-self.setup.dt / (float(tau) * 3600.0))
+
     def _model2(self, model: LinearModel) -> LinearModel:
         """The two-state model, with the filter's disturbance state when offset-free."""
         if not self.options.offset_free:
             return model
-        tau = self.options.disturbance_decay_h
-        decay = 1.0 if tau is None else math.exp(-self.setup.dt / (float(tau) * 3600.0))
-        return with_disturbance(model, decay=decay)
+        return with_disturbance(model, decay=self.disturbance_decay)
 
     def _set_theta2(self, theta2: Any) -> None:
         """Put θ2 in force: the MPC's and the filter's model."""

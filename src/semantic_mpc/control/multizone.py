@@ -85,13 +85,15 @@ class ZoneBlock:
     ``u = [q_air W, T_amb degC, Q_int W, S]``; ``air`` the index of the air state (where the
     actuators, the interzone flows and the reading are), ``c_air`` [J/K] the air node's
     capacity; ``disturbance`` an integrating disturbance state on the air (offset-free,
-    :func:`~semantic_mpc.control.statespace.with_disturbance`) after the zone's states."""
+    :func:`~semantic_mpc.control.statespace.with_disturbance`) after the zone's states, carried
+    ``disturbance_decay`` per step (1: integrating; below 1: fading, ``disturbance_decay_h``)."""
 
     a: np.ndarray
     g: np.ndarray
     air: int = 0
     c_air: float = 1.0
     disturbance: bool = False
+    disturbance_decay: float = 1.0
 
     @property
     def nx(self) -> int:
@@ -170,7 +172,7 @@ def coupled_model(blocks: Sequence[ZoneBlock], h: Any, dt: float, actuator_zone:
         if blk.disturbance:
             d_idx = pos + k
             a_full[pos + blk.air, d_idx] = 1.0
-            a_full[d_idx, d_idx] = 1.0
+            a_full[d_idx, d_idx] = float(blk.disturbance_decay)
         c_full[z, pos + blk.air] = 1.0
         pos += blk.nx
     ri = np.array(rows)
@@ -383,7 +385,8 @@ class BuildingMPCController:
 
         a, g = continuous2(c.theta2, c.setup.q_int_air_fraction)
         return ZoneBlock(a=a, g=g, air=0, c_air=float(c.theta2[3]),
-                         disturbance=c.options.offset_free)
+                         disturbance=c.options.offset_free,
+                         disturbance_decay=c.disturbance_decay)
 
     def _coupled(self) -> tuple[LinearModel, np.ndarray]:
         return coupled_model([self._block(c) for c in self.zones], self.h, self.setup.dt,
