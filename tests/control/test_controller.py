@@ -377,6 +377,13 @@ def test_offset_free_two_state_controller_estimates_an_unmodelled_gain():
         from semantic_mpc.control.statespace import with_disturbance
 
         with_disturbance(free.mpc.model, decay=1.5)
+    from semantic_mpc.control.options import parse_options
+
+    assert parse_options("mpc", {"offset_free": True, "disturbance_decay_h": 3.0},
+                         where="x.toml: controllers.m").disturbance_decay_h == 3.0
+    with pytest.raises(ConfigError, match=r"x\.toml: controllers\.m\.disturbance_decay_h: .*"
+                                          r"needs offset_free = true"):
+        parse_options("mpc", {"disturbance_decay_h": 3.0}, where="x.toml: controllers.m")
 
 
 def test_observe_carries_the_filter_over_steps_decided_elsewhere():

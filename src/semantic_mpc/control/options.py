@@ -233,6 +233,9 @@ def _parse_mpc(data: Mapping[str, Any], where: str) -> MPCControllerOptions:
     opts = MPCControllerOptions(**kw)
     if opts.si_mode == "periodic" and opts.period_h is None:
         raise ConfigError(f"{where}.period_h: si_mode 'periodic' needs period_h (hours)")
+    if opts.disturbance_decay_h is not None and not opts.offset_free:
+        raise ConfigError(f"{where}.disturbance_decay_h: fades the offset-free disturbance; "
+                          f"it needs offset_free = true")
     return opts
 
 
