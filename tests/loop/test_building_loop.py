@@ -249,3 +249,29 @@ def test_rbc_tuned_searches_one_margin_pair_for_the_building(shared: Path,
     assert chosen[0]["cost"] == pytest.approx(sum(k.cost_eur for k in run.zones.values()))
     meta = json.loads((run.run_dir / "checkpoint.json").read_text(encoding="utf-8"))["meta"]
     assert meta["options"]["config"]["band_margin_lower"] == t["margin_lower"]
+
+
+@pytest.mark.energyplus
+def test_a_single_zone_run_on_a_generated_plant_lists_its_assumed_values(
+        shared: Path, tmp_path: Path) -> None:
+    """One room on the graph's EnergyPlus plant (examples/fzk-room.toml, 2 h): the run's
+    kpis.json and kpis.md list the values the generator assumed, the furniture among them, as
+    a building run does; a re-run of the finished run keeps them."""
+    pytest.importorskip("pyenergyplus")
+    from semantic_mpc.loop.orchestrate import run_experiment
+
+    exp = load_experiment(EXAMPLES / "fzk-room.toml", shared=shared)
+    start = pd.Timestamp("2018-01-08T05:00:00Z")
+    exp = dataclasses.replace(
+        exp, period=dataclasses.replace(exp.period, start=start,
+                                        end=start + pd.Timedelta(hours=2), warmup=0.0),
+        controllers=tuple(c for c in exp.controllers if c.name == "rbc-setback"), workers=1)
+    res = run_experiment(exp, tmp_path / "r", report=False)
+    assert res.success, res.message
+    doc = json.loads(res.kpi_json.read_text(encoding="utf-8"))
+    what = [d["what"] for d in doc["defaults"]]
+    assert "furniture capacity" in what and len(what) > 10
+    assert "furniture capacity" in res.kpi_markdown
+    assert res.runs["rbc-setback"].defaults
+    again = run_experiment(exp, tmp_path / "r", report=False)  # complete: KPIs recomputed
+    assert again.runs["rbc-setback"].defaults == res.runs["rbc-setback"].defaults

@@ -282,10 +282,12 @@ def run_closed_loop(
         wall0 = float(timing.get("wall_s", wall0))  # the original run's, to its very end
         kpis = compute_kpis(trace_frame(trace, times, n), dt=dt, floor_area=area,
                             n_c=n_c, wall_s=wall0)
+        done = (json.loads((out / "kpis.json").read_text(encoding="utf-8"))
+                if (out / "kpis.json").is_file() else {})
         return RunResult(status="done", success=True, message=f"{name}: complete ({n} steps)",
                          controller=name, kpis=kpis, steps=n, resumed_from=n, wall_s=wall0,
                          run_dir=out, trace_path=out / "trace.npz", kpi_path=out / "kpis.json",
-                         timing=timing)
+                         timing=timing, defaults=list(done.get("defaults", [])))
 
     n_w = int(round(warmup / dt))
     p_start = start - pd.Timedelta(seconds=n_w * dt)
@@ -431,6 +433,10 @@ def run_closed_loop(
     plant_kpis = getattr(plant_obj, "boptest_kpis", None)  # the plant's own (BOPTEST /kpi)
     if plant_kpis is not None:
         doc["plant_kpis"] = plant_kpis
+    # the values a generated plant assumed (energyplus-graph), as the building loop lists them
+    defaults = [dict(d) for d in (getattr(plant_obj, "defaults", None) or ())]
+    if defaults:
+        doc["defaults"] = defaults
     kpi_path.write_text(json.dumps(doc, indent=2), encoding="utf-8")
     timing = {"wall_s": wall, "plant_s": t_plant, "controller_s": t_ctrl,
               "store_write_s": io.t_write, "store_read_s": io.t_read,
@@ -451,4 +457,4 @@ def run_closed_loop(
                      message=message,
                      controller=name, kpis=kpis, steps=k, resumed_from=k0, wall_s=wall,
                      run_dir=out, trace_path=out / "trace.npz", kpi_path=kpi_path,
-                     timing=timing)
+                     timing=timing, defaults=defaults)

@@ -388,8 +388,8 @@ def run_experiment(
                                    for lab, k in zk.items()} for name, zk in zone_kpis.items()}
         summary["defaults"] = len(defaults)
         table += "\n\n" + zone_table(zone_kpis, kpis, currency=currency)
-        if defaults:
-            table += "\n\n" + defaults_table(defaults)
+    if defaults:  # a generated plant's assumed values, single-zone runs' as well
+        table += "\n\n" + defaults_table(defaults)
     if o_names is not None:
         o_table = oracle_table(kpis, oracle=o_names[0], baseline=o_names[1], currency=currency)
         if o_table:
@@ -421,6 +421,7 @@ def run_experiment(
     if multizone:
         doc["zones"] = {name: {lab: k.to_dict() for lab, k in zk.items()}
                         for name, zk in zone_kpis.items()}
+    if multizone or defaults:
         doc["defaults"] = defaults
     kpi_json.write_text(json.dumps(doc, indent=2), encoding="utf-8")
     failed = [r.message for r in runs.values() if not r.success]
