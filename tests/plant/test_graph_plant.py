@@ -169,6 +169,10 @@ def test_graph_plant_refuses_another_buildings_controller(shared_data: Path,
     with pytest.raises(ConfigError, match=r"plant\.space_boundaries: expected true"):
         parse_plant_options({"kind": "energyplus-graph", "weather": str(weather),
                              "ifc": "x.ifc", "space_boundaries": "no"}, _Reader())
+    with pytest.raises(ConfigError, match=r"plant\.space_boundaries: applies to a plant built "
+                                          r"from 'ifc' only"):
+        parse_plant_options({"kind": "energyplus-graph", "weather": str(weather),
+                             "graph": "g.ttl", "space_boundaries": False}, _Reader())
     with pytest.raises(ConfigError, match=r"plant\.furniture_capacity: expected a non-negative"):
         parse_plant_options({"kind": "energyplus-graph", "weather": str(weather),
                              "ifc": "x.ifc", "furniture_capacity": -1.0}, _Reader())

@@ -363,6 +363,9 @@ def _parse_energyplus_graph(table: Mapping[str, Any], reader: OptionReader) -> d
     if sb is not None and not isinstance(sb, bool):
         raise reader.err("plant.space_boundaries", f"expected true (use the IFC's space "
                                                    f"boundaries) or false, got {sb!r}")
+    if sb is not None and "graph" in table:
+        raise reader.err("plant.space_boundaries", "applies to a plant built from 'ifc' only "
+                                                   "(a 'graph' is read as it is)")
     out["space_boundaries"] = sb
     return out
 
