@@ -293,7 +293,10 @@ def tune_rbc(*, controller: Any, setup: Any, plant: Any, start: Any, end: Any, o
         "plant": {"kind": plant.kind, "options": plant.options}, "seed": seed,
         "sensor_noise": sensor_noise, "faults": [repr(f) for f in faults],
         "mode": opts.mode, "config": dataclasses.asdict(cfg), "target": opts.tune_target,
-        "resolution": opts.tune_resolution, "max_trials": opts.tune_max_trials})
+        "resolution": opts.tune_resolution, "max_trials": opts.tune_max_trials,
+        # the geometry path changes the plant a graph plant follows (only then: older keys hold)
+        **({"space_boundaries": False}
+           if getattr(building, "space_boundaries", True) is False else {})})
     cached = load_tuning(name, out=out, key=key, cache_dir=cache_dir)
     if cached is not None:
         log.info("%s: band margins %.2f / %.2f K from the cache (%d trials)", name,
