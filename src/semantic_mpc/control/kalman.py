@@ -19,12 +19,14 @@ Noise defaults (:class:`KalmanNoise`, per step of dt = 300 s):
 
 - ``sigma_y = 0.1 K``: the measurement; room temperature sensors of class ~0.1-0.2 K and the
   noisy-sensor case of issue 12 uses 0.2 K (set it there).
-- ``sigma_air = 0.1 K``: the air node's model error per step, the same order as the one-step
-  RMSE the 1R1C leaves on an EnergyPlus plant (0.2-0.47 K, DESIGN §6), of which a two-state
-  model should remove part;
-- ``sigma_mass = 0.02 K``: the mass moves with time constants of hours; a fifth of the air's
-  error per step lets persistent air errors move the mass estimate over an hour or so without
-  letting each innovation jerk it;
+- ``sigma_air = 0.3 K``: the air node's model error per step, the order of the one-step RMSE
+  the 1R1C leaves on an EnergyPlus plant (0.2-0.47 K, DESIGN §6). It was 0.1 K (a two-state
+  model should remove part of that error); on the reproduce month (the only month defaults
+  are chosen on, docs/results.md "Tuning", fourth round) 0.3 K with the mass at 0.15 K gave
+  the lower cost on both plants, the filter following the air and the mass more quickly;
+- ``sigma_mass = 0.15 K`` (was 0.02 K): half the air's error per step, so that the mass
+  estimate moves within the hour when the air's errors persist (the morning warm-up, when the
+  plant's surfaces are colder than the model's mass);
 - initial standard deviations ``sigma_air0 = sigma_y`` and ``sigma_mass0 = 2 K`` (mass = air at
   the start, within a couple of kelvin of it in a conditioned zone).
 """
@@ -50,8 +52,8 @@ class KalmanNoise:
     """Standard deviations [K] of the filter (module docstring for the reasoning)."""
 
     sigma_y: float = 0.1
-    sigma_air: float = 0.1
-    sigma_mass: float = 0.02
+    sigma_air: float = 0.3
+    sigma_mass: float = 0.15
     sigma_air0: float = 0.1
     sigma_mass0: float = 2.0
     #: the offset-free model's disturbance state (:func:`~semantic_mpc.control.statespace.

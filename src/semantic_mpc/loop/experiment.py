@@ -88,7 +88,7 @@ __all__ = [
 #: fires 0.02 K above the error after the last fit (event-relative margin; 0.05 in the policy:
 #: within 0.3 % of SI at every step on that month, examples/tune-reproduce.toml).
 OURS: dict[str, Any] = {"model": "2state", "offset_free": True, "si_start_h": 24.0,
-                        "back_off": "horizon:0.99", "margin": 0.02}
+                        "back_off": "horizon:0.98", "margin": 0.02, "warmup_learning": True}
 PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
     # our defaults
     "mpc": ("mpc", dict(OURS)),
