@@ -269,17 +269,22 @@ def test_bench_mpc_zones_checks_its_result_and_reports_per_count():
         assert all(r["max_model_residual_k"] < 1e-6 and r["p50_ms"] > 0 for r in rows)
 
 
-def test_two_state_zones_in_one_lp_with_their_filters():
-    """Two-state zones (air + mass, Kalman filter, offset-free): the building LP carries every
-    zone's filtered state; each zone's filter counts the interzone flow."""
+def _two_state_house() -> tuple[np.ndarray, tuple, BuildingSetup]:
+    """Two coupled two-state zones of the bench's BESTEST θ2: (θ2, zones, building)."""
     from semantic_mpc.control.bench import THETA2_BESTEST
 
     th2 = np.array(THETA2_BESTEST)
     zones = tuple(_zone(f"z{i}", model="2state", theta2_0=tuple(th2),
                         theta2_lower=tuple(th2 * 0.2), theta2_upper=tuple(th2 * 5.0),
                         q_int_air_fraction=0.6) for i in range(2))
-    b = BuildingSetup(building="test:house2", zones=zones, labels=("a", "b"),
-                      couplings=(Coupling(a=0, b=1, h=H_AB),))
+    return th2, zones, BuildingSetup(building="test:house2", zones=zones, labels=("a", "b"),
+                                     couplings=(Coupling(a=0, b=1, h=H_AB),))
+
+
+def test_two_state_zones_in_one_lp_with_their_filters():
+    """Two-state zones (air + mass, Kalman filter, offset-free): the building LP carries every
+    zone's filtered state; each zone's filter counts the interzone flow."""
+    th2, zones, b = _two_state_house()
     ctrl = BuildingMPCController(b, options=MPCControllerOptions(si_mode="never",
                                                                  offset_free=True))
     assert ctrl.mpc.nx == 6 and ctrl.mpc.ny == 2  # (air, mass, disturbance) per zone
@@ -299,14 +304,7 @@ def test_two_state_zones_in_one_lp_with_their_filters():
 def test_the_building_lp_fades_the_zones_disturbance_as_their_filters_do():
     """``disturbance_decay_h`` in a building: the LP carries each zone's disturbance
     ``exp(-dt/tau)`` per step, as the zone's filter does (not integrating)."""
-    from semantic_mpc.control.bench import THETA2_BESTEST
-
-    th2 = np.array(THETA2_BESTEST)
-    zones = tuple(_zone(f"z{i}", model="2state", theta2_0=tuple(th2),
-                        theta2_lower=tuple(th2 * 0.2), theta2_upper=tuple(th2 * 5.0),
-                        q_int_air_fraction=0.6) for i in range(2))
-    b = BuildingSetup(building="test:house2", zones=zones, labels=("a", "b"),
-                      couplings=(Coupling(a=0, b=1, h=H_AB),))
+    th2, zones, b = _two_state_house()
     ctrl = BuildingMPCController(b, options=MPCControllerOptions(
         si_mode="never", offset_free=True, disturbance_decay_h=3.0))
     decay = np.exp(-zones[0].dt / 10800.0)
