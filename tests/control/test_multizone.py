@@ -340,3 +340,33 @@ def test_the_shifted_warm_start_of_a_building_lp_finds_the_same_optima():
         assert a.cost == pytest.approx(c.cost, rel=1e-9, abs=1e-12)
         assert a.power.max() <= 3000.0 + 1e-6
         u_prev = a.u[0]
+
+
+def test_each_zone_of_the_building_lp_learns_its_warm_up_margin():
+    """``warmup_learning`` in a building: each zone's margin raises that zone's lower bound in
+    the one LP over the steps after its band steps up, learned from its own readings, and is
+    part of the building's state."""
+    b = _building()
+    ctrl = BuildingMPCController(b, options=MPCControllerOptions(si_mode="never",
+                                                                 warmup_learning=True))
+    lo = np.full(24, 17.0)
+    lo[2:] = 21.0  # the band steps up at the end of the third step
+    hz = [Horizon(t_amb=np.full(24, 10.0), solar=np.zeros(24), q_int=np.zeros(24),
+                  price=np.full(24, 0.3), t_lower=lo, t_upper=np.full(24, 25.0))] * 2
+    ctrl.zones[0].warmup.margin = 0.5  # zone a has learned 0.5 K, zone b nothing yet
+    ctrl.step(k=0, time=START, t_zones=[18.0, 18.0], horizons=hz)
+    planned = [ctrl._lower(c, None, hz[0]) for c in ctrl.zones]
+    assert planned[0][2:8].tolist() == [21.5] * 6 and planned[0][8] == 21.0
+    assert planned[1][2:8].tolist() == [21.0] * 6
+    # a morning in which zone b ends 0.3 K short of the new bound: it learns 0.3 K
+    shifted = [dataclasses.replace(h, t_lower=np.concatenate([lo[1:], [21.0]])) for h in hz]
+    ctrl.step(k=1, time=START, t_zones=[18.0, 18.0], horizons=shifted)
+    up = [dataclasses.replace(h, t_lower=np.concatenate([lo[2:], [21.0, 21.0]])) for h in hz]
+    ctrl.step(k=2, time=START, t_zones=[18.0, 18.0], horizons=up)  # the step-up's step
+    flat = [dataclasses.replace(h, t_lower=np.full(24, 21.0)) for h in hz]
+    for k in range(3, 9):
+        ctrl.step(k=k, time=START, t_zones=[21.6, 20.7], horizons=flat)
+    assert ctrl.zones[1].warmup.margin == pytest.approx(0.3)
+    assert ctrl.zones[0].warmup.margin == pytest.approx(0.48)  # met: the decay
+    state = ctrl.state()
+    assert state["zones"][1]["warmup"]["margin"] == pytest.approx(0.3)

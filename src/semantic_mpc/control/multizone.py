@@ -429,6 +429,16 @@ class BuildingMPCController:
                                   "q_int or solar")
         return d @ self._g.T
 
+    def _lower(self, c: MPCController, good: float | None, h: Horizon) -> np.ndarray:
+        """Zone ``c``'s lower bound over the LP's horizon, with its learned start-of-occupancy
+        margin (``warmup_learning``) scored against its good reading ``good``."""
+        lo = np.asarray(h.t_lower, dtype=float)[:self.n_c]
+        if c.warmup is None:
+            return lo
+        if good is not None:
+            c.warmup.observe(good)
+        return c.warmup.lower(lo)
+
     def step(self, *, k: int, time: datetime, t_zones: Any,
              horizons: Sequence[Horizon] | None = None,
              nows: Sequence[Disturbance] | None = None,
@@ -470,7 +480,8 @@ class BuildingMPCController:
             if self.mpc_options.move_penalty > 0 and all(c.last_command is not None
                                                          for c in self.zones):
                 u_prev = np.concatenate([c.last_command for c in self.zones])
-            lo = np.column_stack([np.asarray(h.t_lower, dtype=float)[:self.n_c] for h in hz])
+            lo = np.column_stack([self._lower(c, good, h) for c, (_, good), h
+                                  in zip(self.zones, begun, hz, strict=True)])
             hi = np.column_stack([np.asarray(h.t_upper, dtype=float)[:self.n_c] for h in hz])
             res = self.mpc.solve(t_zone0=float(x0[self._air[0]]), t_amb=hz[0].t_amb,
                                  solar=hz[0].solar,
