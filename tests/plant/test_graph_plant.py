@@ -204,3 +204,13 @@ def test_cli_graph_model_lists_the_defaults(shared_data: Path, capsys: pytest.Ca
     assert ("ground_temperature", "building") in assumed
     assert {"window model", "infiltration model"} <= {w for w, _ in assumed}
     assert out["north_axis"] == pytest.approx(310.0)  # FZK-Haus' TrueNorth (0.766, 0.643)
+    # the run's own settings: furnished rooms, the geometry path; listed as a run lists them
+    rc = main(["plant", "graph-model", "--ifc", str(shared_data / "ifc" / "AC20-FZK-Haus.ifc"),
+               "--spec", str(EXAMPLES / "fzk-haus" / "spec.toml"),
+               "--weather", str(shared_data / "weather" / "DEU_Stuttgart.107380_IWEC.epw"),
+               "--furniture-capacity", "12600", "--no-space-boundaries", "--json"])
+    assert rc == 0
+    geo = json.loads(capsys.readouterr().out)
+    assert "furniture capacity" in {d["what"] for d in geo["assumed"]}
+    assert len(geo["assumed"]) == len(out["assumed"]) + 1
+    assert geo["surfaces"]["ground"] == 6  # the geometry path's ground faces

@@ -126,7 +126,8 @@ class MPCOptions:
     power_limit: a limit [W] on the purchased power of all actuators together at every step
         (a building's connection or contract limit; ``sum_j |Q_j| u[i, j] <= power_limit``, a
         hard row: the plan stays feasible since all-off meets it); None = no limit.
-    price_floor: the LP prices energy at ``max(price, price_floor)`` [EUR/kWh]: at negative
+    price_floor: the LP prices energy at ``max(price, price_floor)`` [the tariff's currency
+        per kWh, EUR or USD]: at negative
         prices the plan buys energy where it serves comfort or saves later purchases, never for
         the payment alone -- with the tariff's negative prices the LP earns by heating and
         cooling in alternation (measured: Stuttgart, 1 January 2018, day-ahead down to -0.076

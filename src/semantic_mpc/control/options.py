@@ -70,7 +70,8 @@ class MPCControllerOptions:
     forecast_mode: "perfect" or "noisy" (seeded by forecast_seed, None = the experiment seed).
     command_mode: "power" (actuator shares) or "setpoint" (heating/cooling set-points from the
         optimal trajectory, for a plant whose thermostat tracks them).
-    price_floor: the LP's energy price is at least this [EUR/kWh] (``MPCOptions.price_floor``:
+    price_floor: the LP's energy price is at least this [the tariff's currency per kWh]
+        (``MPCOptions.price_floor``:
         0 = negative prices are not chased by burning energy); "none" = the tariff's prices.
     fallback_plan_h: after a failed solve, the last optimal plan's next moves are applied for
         at most this long [h] (and never past its horizon), then the rule-based fallback.

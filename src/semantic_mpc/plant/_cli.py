@@ -27,9 +27,11 @@ def _cmd_ashrae140(args: argparse.Namespace) -> int:
 def _cmd_graph_model(args: argparse.Namespace) -> int:
     """The EnergyPlus model the 'energyplus-graph' plant generates: zones, surfaces and every
     default it assumed (optionally the IDF, optionally one year of ideal loads)."""
+    import dataclasses
     import datetime as _dt
     import json
 
+    from semantic_mpc.errors import ConfigError
     from semantic_mpc.plant.graph_plant import (
         annual_ideal_loads,
         model_from_sources,
@@ -37,8 +39,15 @@ def _cmd_graph_model(args: argparse.Namespace) -> int:
     )
     from semantic_mpc.plant.idf_graph import graph_idf
 
+    if args.furniture_capacity < 0 or args.furniture_capacity != args.furniture_capacity:
+        raise ConfigError(f"--furniture-capacity: expected a non-negative capacity in "
+                          f"J/(m3 K), got {args.furniture_capacity!r}")
+    if args.no_space_boundaries and args.graph is not None:
+        raise ConfigError("--no-space-boundaries: applies to --ifc only (a Turtle graph is "
+                          "read as it is)")
     model = model_from_sources(weather=args.weather, ifc=args.ifc, spec=args.spec,
-                               graph=args.graph)
+                               graph=args.graph, space_boundaries=not args.no_space_boundaries)
+    model = dataclasses.replace(model, furniture_capacity=float(args.furniture_capacity))
     out: dict = {
         "building": model.name,
         "site": {"name": model.site.name, "latitude": model.site.latitude,
@@ -97,6 +106,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--graph", type=Path, help="Turtle graph (instead of --ifc/--spec)")
     g.add_argument("--spec", type=Path, default=None, help="spec (TOML) for the IFC")
     g.add_argument("--weather", type=Path, required=True, help="EPW weather file (the site)")
+    g.add_argument("--furniture-capacity", type=float, default=0.0, metavar="J_PER_M3K",
+                   help="furniture lumped with each zone's air, as the plant option "
+                        "furniture_capacity (default 0: empty rooms)")
+    g.add_argument("--no-space-boundaries", action="store_true",
+                   help="ignore the IFC's space boundaries (the geometry path), as "
+                        "space_boundaries = false")
     g.add_argument("--idf", type=Path, default=None, help="write the IDF (a year, ideal loads)")
     g.add_argument("--annual", action="store_true", help="run a year with ideal loads")
     g.add_argument("--json", action="store_true", help="print as JSON")
