@@ -47,3 +47,19 @@ def abox_ox() -> Iterator[GraphStore]:
     store.load(PAPER_ABOX)
     yield store
     store.close()
+
+
+@pytest.fixture(scope="session")
+def fzk_ifc_graph(shared_data: Path):  # noqa: ANN201 -- rdflib.Graph
+    """AC20-FZK-Haus converted once for the session (the tests copy it before they add to it)."""
+    from semantic_mpc.bim.convert import ifc_to_graph
+
+    return ifc_to_graph(shared_data / "ifc" / "AC20-FZK-Haus.ifc").graph
+
+
+@pytest.fixture(scope="session")
+def sb55_ifc_graph(shared_data: Path):  # noqa: ANN201 -- rdflib.Graph
+    """AC20-FZK-Haus_with_SB55 converted once for the session."""
+    from semantic_mpc.bim.convert import ifc_to_graph
+
+    return ifc_to_graph(shared_data / "ifc" / "AC20-FZK-Haus_with_SB55.ifc").graph

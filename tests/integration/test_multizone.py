@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from rdflib import Graph
 
-from semantic_mpc.bim.convert import ifc_to_graph
 from semantic_mpc.control.building import BuildingSetup
 from semantic_mpc.errors import ConfigError, GraphError
 from semantic_mpc.graph.spec import read_spec, spec_to_graph
@@ -48,8 +47,8 @@ def _store(ifc: Graph, spec: dict[str, Any]) -> GraphStore:
 
 
 @pytest.fixture(scope="module")
-def sb55_ifc(shared_data: Path) -> Graph:
-    return ifc_to_graph(shared_data / "ifc" / "AC20-FZK-Haus_with_SB55.ifc").graph
+def sb55_ifc(sb55_ifc_graph: Graph) -> Graph:
+    return sb55_ifc_graph
 
 
 @pytest.fixture(scope="module")
@@ -59,9 +58,8 @@ def sb55(sb55_ifc: Graph) -> GraphStore:
 
 
 @pytest.fixture(scope="module")
-def fzk(shared_data: Path) -> GraphStore:
-    ifc = ifc_to_graph(shared_data / "ifc" / "AC20-FZK-Haus.ifc").graph
-    return _store(ifc, read_spec(ROOT / "examples" / "fzk-haus" / "spec.toml"))
+def fzk(fzk_ifc_graph: Graph) -> GraphStore:
+    return _store(fzk_ifc_graph, read_spec(ROOT / "examples" / "fzk-haus" / "spec.toml"))
 
 
 def _pair(b: BuildingSetup, x: str, y: str) -> float:

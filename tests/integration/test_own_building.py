@@ -13,7 +13,6 @@ import pytest
 from rdflib import Graph, Literal
 from rdflib.namespace import RDF, XSD
 
-from semantic_mpc.bim.convert import ifc_to_graph
 from semantic_mpc.graph.namespaces import BEO, PROPS
 from semantic_mpc.graph.store import GraphStore, open_graph_store
 from semantic_mpc.integration._graph import read_zone
@@ -38,13 +37,13 @@ def _store(graph: Graph, g_value: float = 0.6) -> GraphStore:
 
 
 @pytest.fixture(scope="module")
-def fzk(shared_data: Path) -> Graph:
-    return ifc_to_graph(shared_data / "ifc" / "AC20-FZK-Haus.ifc").graph
+def fzk(fzk_ifc_graph: Graph) -> Graph:
+    return fzk_ifc_graph
 
 
 @pytest.fixture(scope="module")
-def fzk_sb55(shared_data: Path) -> Graph:
-    return ifc_to_graph(shared_data / "ifc" / "AC20-FZK-Haus_with_SB55.ifc").graph
+def fzk_sb55(sb55_ifc_graph: Graph) -> Graph:
+    return sb55_ifc_graph
 
 
 def test_room5_theta0_equals_hand_calculation(fzk: Graph) -> None:
